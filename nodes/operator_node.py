@@ -11,7 +11,7 @@ line: "small_can: picked, 12.3 s" or "small_can: no path to the approach pose: â
 asked about again in the run (the carried object would otherwise be new at every place it passes).
 
 Approval (``approval`` parameter, from the pipeline's policy; docs/operator.md): with ``operator`` each
-successful plan is published as a Proposal that waits for a person (``nodes.proposal_desk``), and an approval
+successful plan is published as a Proposal that waits for a person (``nodes.approval.proposal_desk``), and an approval
 that passes the gate is what asks for its execution; an approval refused because the object moved plans it
 again where it is now (a new proposal); a ``PlanCommand`` (port ``plan``) plans an object again.
 
@@ -118,7 +118,7 @@ def main_loop(node: Node, params: OperatorParams) -> None:
         print(describe_execution(obj.label, report), flush=True)
 
     if params.approval == "operator":
-        from nodes.proposal_desk import ProposalDesk
+        from nodes.approval.proposal_desk import ProposalDesk
 
         def approved(proposal, decision) -> None:
             print(f"{proposal.object} ({proposal.id}): {decision.reason}", flush=True)

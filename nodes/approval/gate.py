@@ -31,7 +31,7 @@ class AutoApproval:
 
 
 def _operator_gate(node: Any) -> ApprovalGate:
-    from nodes.operator_gate import OperatorApproval  # docs/operator.md: fresh approval, object in place
+    from nodes.approval.operator_gate import OperatorApproval  # docs/operator.md: fresh approval, object in place
 
     return OperatorApproval(node)
 

@@ -1,4 +1,4 @@
-"""The executor's operator gate (nodes/operator_gate.py) on a real Node, in-process: fed from its ports
+"""The executor's operator gate (nodes/approval/operator_gate.py) on a real Node, in-process: fed from its ports
 (proposals, approvals, rejections, objects), ``check(request)`` says "" once for an approved plan and the reason
 otherwise. The node here is the console's table of the packaged pipeline, which maps those four ports."""
 
@@ -14,8 +14,8 @@ from msgs.grasp import GraspPlan
 from msgs.header import Header
 from msgs.objects import ObjectList
 from msgs.operator import Approval, PlanRejection
+from nodes.approval.operator_gate import OperatorApproval
 from nodes.console_node import ConsoleParams
-from nodes.operator_gate import OperatorApproval
 from planner.approval import make_proposal
 from planner.grasp_requests import catalog_object
 

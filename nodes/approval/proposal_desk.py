@@ -5,7 +5,7 @@
 
 Ports: outputs ``proposals``; serves ``list``; inputs ``approvals``, ``rejections``, ``objects``, ``plan``
 (the console's plan button). The gate is ``planner.approval.OperatorGate``; the executor runs its own
-(``nodes.operator_gate.OperatorApproval``): this one only decides whether to ask.
+(``nodes.approval.operator_gate.OperatorApproval``): this one only decides whether to ask.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from typing import Any
 from msgs.grasp import GraspPlan
 from msgs.objects import DetectedObject
 from msgs.operator import Approval, PlanCommand, PlanRejection, Proposal, ProposalList, ProposalListRequest
-from nodes.operator_gate import feed_gate
+from nodes.approval.operator_gate import feed_gate
 from planner.approval import GateDecision, OperatorGate, make_proposal
 
 
