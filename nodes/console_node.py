@@ -68,6 +68,7 @@ def main_loop(node: Node, params: ConsoleParams) -> None:
     view = ConsoleView(policy=params.approval)
     lock = threading.Lock()
     durations: dict[str, float] = {}
+    reported: set[str] = set()  # trajectories the executor has reported on (its word is the last on them)
     last_frame = {"seq": 0, "stamp_ns": 0}
     last_cloud = [0.0]
     list_due = threading.Event()
@@ -130,6 +131,8 @@ def main_loop(node: Node, params: ConsoleParams) -> None:
 
     def on_robot_result(result: ExecutionResult) -> None:
         with lock:
+            if result.trajectory_id in reported:  # the executor's report (which follows it) came first: it stays
+                return
             view.execution = (f"robot: {result.trajectory_id} {result.reason}"
                               f"{': ' + result.detail if result.detail else ''} after {result.duration_s:.1f} s")
             view.progress_pct = 100.0 if result.success else view.progress_pct
@@ -147,6 +150,8 @@ def main_loop(node: Node, params: ConsoleParams) -> None:
         detail = report.get("detail") or ""
         total = (report.get("timing_ms") or {}).get("total")
         with lock:
+            if report.get("trajectory_id"):
+                reported.add(str(report["trajectory_id"]))
             view.execution = (f"{report.get('object') or '?'}: {what}{': ' + detail if detail else ''}"
                               + (f", {total / 1000:.1f} s" if isinstance(total, int | float) else ""))
             bump("execution")

@@ -121,7 +121,8 @@ def main_loop(node: Node, params: OperatorParams) -> None:
         from nodes.approval.proposal_desk import ProposalDesk
 
         def approved(proposal, decision) -> None:
-            print(f"{proposal.object} ({proposal.id}): {decision.reason}", flush=True)
+            off = "" if execute_key else "; execution is off in this run, nothing moves (glovebox launch --execute)"
+            print(f"{proposal.object} ({proposal.id}): {decision.reason}{off}", flush=True)
             if execute_key and proposal.plan.detected is not None:
                 from planner.approval import obstacles_now
 

@@ -1,7 +1,8 @@
 """The operator console in a real browser: headless Chromium (Debian ``chromium`` + ``chromium-driver``, driven
-by ``selenium``) loads the page of a running pipeline under the operator policy, reads the object list, clicks
-Approve (the Approval is seen on Zenoh, the page shows the outcome) and Stop (a StopCommand is seen), and
-counts the page's updates (changes of its status line, seen in the page) while the pipeline runs.
+by ``selenium``) loads the page of a running pipeline under the operator policy, reads the object list, counts
+the page's updates (changes of its status line, seen in the page) while the pipeline runs, clicks Approve (the
+Approval is seen on Zenoh, the page shows it), clicks Stop while the arm moves (a StopCommand is seen, the joint
+states on Zenoh stop changing, the page says stopped), then approves the next proposal and sees it picked.
 
 ``GLOVEBOX_CONSOLE_SCREENSHOT=docs/console.png`` also saves the screenshot there (how docs/console.png is made).
 """
@@ -17,13 +18,14 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from helpers.launch import Launch, wait_until
 
 from msgs import keys
 from msgs.codec import decode
 from msgs.operator import Approval
-from msgs.robot import StopCommand
+from msgs.robot import JointState, StopCommand
 from nodes.runtime.session import open_zenoh
 
 pytestmark = pytest.mark.integration
@@ -82,11 +84,12 @@ def click(driver, label: str) -> None:
     button.click()
 
 
-def test_console_in_chromium_lists_objects_approves_and_stops(browser, model_path, tmp_path):
+def test_console_in_chromium_lists_approves_stops_mid_motion_and_shows_the_pick(browser, model_path, tmp_path):
     port = free_port()
-    launch = Launch("--approval", "operator", "--console", "--set", f"console.port={port}",
+    launch = Launch("--approval", "operator", "--execute", "--console", "--set", f"console.port={port}",
                     "--set", "camera.rate_hz=10.0", "--table-every", "0", model=model_path)
     heard: list = []
+    joints: list[tuple[float, list[float], str]] = []
     lock = threading.Lock()
     session = subs = None
     try:
@@ -100,8 +103,14 @@ def test_console_in_chromium_lists_objects_approves_and_stops(browser, model_pat
                     heard.append(decode(sample.payload.to_bytes(), kind))
             return on_sample
 
+        def on_joints(sample) -> None:
+            state = decode(sample.payload.to_bytes(), JointState)
+            with lock:
+                joints.append((time.monotonic(), list(state.position), state.trajectory_id))
+
         subs = [session.declare_subscriber(keys.operator_approvals(launch.namespace), take(Approval)),
-                session.declare_subscriber(keys.robot_stop(launch.namespace), take(StopCommand))]
+                session.declare_subscriber(keys.robot_stop(launch.namespace), take(StopCommand)),
+                session.declare_subscriber(keys.robot_joint_states(launch.namespace), on_joints)]
         launch.wait_for(r"proposed as (\S+): waiting for an operator", 60)
 
         browser.get(f"http://127.0.0.1:{port}/")
@@ -130,6 +139,33 @@ def test_console_in_chromium_lists_objects_approves_and_stops(browser, model_pat
         assert wait_until(lambda: f"{plan_id} approved by operator:console" in text_of(browser, "gb-objects"), 10)
         launch.wait_for(rf"\({re.escape(plan_id)}\): approved by operator:console", 10)
 
+        # the pick runs: the page shows its progress; a Stop click mid-motion halts the arm (the joint states on
+        # Zenoh stop changing and the trajectory is abandoned) and the page shows the outcome, stopped
+        assert wait_until(lambda: text_of(browser, "gb-execution").startswith("running "), 90), launch.text[-3000:]
+        moving_at = time.monotonic()
+        click(browser, "Stop")
+        assert wait_until(lambda: any(isinstance(m, StopCommand) for m in heard), 10)
+        stop_heard = time.monotonic()
+        stop = next(m for m in heard if isinstance(m, StopCommand))
+        assert (stop.by, stop.why) == ("operator:console", "console stop")
+        assert wait_until(lambda: "stop sent as operator:console" in text_of(browser, "gb-action"), 10)
+        assert wait_until(lambda: "stopped" in text_of(browser, "gb-execution"), 20), text_of(browser, "gb-execution")
+        with lock:
+            during = [q for t, q, tid in joints if moving_at <= t < stop_heard and tid]
+            after = [(q, tid) for t, q, tid in joints if t > stop_heard + 0.5]
+        assert len(during) >= 2 and max(np.ptp(np.array(during), axis=0)) > 1e-4, "the arm was not moving"
+        assert len(after) >= 10 and all(tid == "" for _q, tid in after)
+        assert max(np.ptp(np.array([q for q, _ in after]), axis=0)) < 1e-9, "the arm moved after the stop"
+
+        # the next proposal, approved from where the arm stopped, runs to its end: the page says picked
+        click(browser, "Approve")
+        def second_approval() -> str:
+            said = re.search(r"approved (\S+) as operator:console", text_of(browser, "gb-action"))
+            return said.group(1) if said and said.group(1) != plan_id else ""
+
+        assert wait_until(second_approval, 10), text_of(browser, "gb-action")
+        assert wait_until(lambda: ": picked" in text_of(browser, "gb-execution"), 120), (text_of(browser, "gb-execution"), launch.text[-5000:])
+
         # the client's notice that WebGL runs in software (headless, no GPU) would hide part of the scene
         browser.execute_script("document.querySelectorAll('.mantine-Notification-closeButton')"
                                ".forEach(b => b.click());")
@@ -139,12 +175,6 @@ def test_console_in_chromium_lists_objects_approves_and_stops(browser, model_pat
         assert screenshot.stat().st_size > 10_000
         if os.environ.get("GLOVEBOX_CONSOLE_SCREENSHOT"):
             shutil.copy(screenshot, Path(os.environ["GLOVEBOX_CONSOLE_SCREENSHOT"]))
-
-        click(browser, "Stop")
-        assert wait_until(lambda: any(isinstance(m, StopCommand) for m in heard), 10)
-        stop = next(m for m in heard if isinstance(m, StopCommand))
-        assert (stop.by, stop.why) == ("operator:console", "console stop")
-        assert wait_until(lambda: "stop sent as operator:console" in text_of(browser, "gb-action"), 10)
     finally:
         for sub in subs or []:
             sub.undeclare()
