@@ -27,7 +27,6 @@ from __future__ import annotations
 import collections
 import statistics
 import tempfile
-import threading
 import time
 import uuid
 from pathlib import Path
@@ -43,6 +42,7 @@ from msgs.header import Header
 from msgs.ik import IKBatchRequest, IKBatchResult
 from msgs.objects import DetectedObject, ObjectList
 from msgs.status import NodeStatus
+from nodes.benchmarks.background_supervisor import BackgroundSupervisor
 from nodes.runtime import rpc
 from nodes.runtime.pipeline_file import default_pipeline_path, load_pipeline
 from nodes.runtime.session import free_tcp_endpoint, open_zenoh
@@ -105,38 +105,6 @@ class PipelineBenchReport(msgspec.Struct, kw_only=True):
         return format_report(self, self.rate_hz, self.duration_s)
 
 
-class _Running:
-    """A Supervisor in a background thread (its log to a file), until it ends or is told to stop."""
-
-    def __init__(self, supervisor: Supervisor) -> None:
-        self.supervisor = supervisor
-        self.code: int | None = None
-        self.thread = threading.Thread(target=self._run, daemon=True)
-        self.thread.start()
-
-    def _run(self) -> None:
-        self.code = self.supervisor.run()
-
-    def wait_running(self, names: list[str], timeout_s: float = 120.0) -> None:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if all(self.supervisor.nodes[n].state == "running" for n in names):
-                return
-            if self.code is not None:
-                break
-            time.sleep(0.05)
-        states = {n: self.supervisor.nodes[n].state for n in names}
-        raise RuntimeError(f"pipeline did not come up: {states}")
-
-    def stop(self, timeout_s: float = 60.0) -> int:
-        self.supervisor.request_stop()
-        return self.join(timeout_s)
-
-    def join(self, timeout_s: float) -> int:
-        self.thread.join(timeout_s)
-        return self.code if self.code is not None else -1
-
-
 def _grasp_round_trips(session, ns: str, n: int, period_s: float = 0.0) -> tuple[list[float], list[float], int]:
     """(round trips ms, planner elapsed ms, failures) of ``n`` grasp requests for BENCH_OBJECT."""
     trips, inside, failures = [], [], 0
@@ -170,7 +138,7 @@ def run_rpc_phase(pipeline_path: Path, requests: int, log, cert_dir: str | None 
     ns, router = f"bench{uuid.uuid4().hex[:8]}", free_tcp_endpoint()
     sup = Supervisor(spec, pipeline_path, namespace=ns, router=router, only=["ik", "planner"], out=log, err=log,
                      secure=cert_dir)
-    running = _Running(sup)
+    running = BackgroundSupervisor(sup)
     try:
         running.wait_running(["ik", "planner"])
         session = _client(sup)
@@ -223,7 +191,7 @@ def run_stream_phase(
         spec, pipeline_path, namespace=ns, router=router, frames=frames, record=str(out),
         overrides=overrides, out=log, err=log, drain_timeout_s=120.0, secure=cert_dir,
     )
-    running = _Running(sup)
+    running = BackgroundSupervisor(sup)
     loaded: list[float] = []
     try:
         running.wait_running(["planner", "ik", "perception"])

@@ -141,7 +141,8 @@ def test_console_in_chromium_lists_approves_stops_mid_motion_and_shows_the_pick(
 
         # the pick runs: the page shows its progress; a Stop click mid-motion halts the arm (the joint states on
         # Zenoh stop changing and the trajectory is abandoned) and the page shows the outcome, stopped
-        assert wait_until(lambda: text_of(browser, "gb-execution").startswith("running "), 90), launch.text[-3000:]
+        assert wait_until(lambda: text_of(browser, "gb-execution").startswith("running "), 90), \
+            launch.text[-3000:]
         moving_at = time.monotonic()
         click(browser, "Stop")
         assert wait_until(lambda: any(isinstance(m, StopCommand) for m in heard), 10)
@@ -164,7 +165,8 @@ def test_console_in_chromium_lists_approves_stops_mid_motion_and_shows_the_pick(
             return said.group(1) if said and said.group(1) != plan_id else ""
 
         assert wait_until(second_approval, 10), text_of(browser, "gb-action")
-        assert wait_until(lambda: ": picked" in text_of(browser, "gb-execution"), 120), (text_of(browser, "gb-execution"), launch.text[-5000:])
+        assert wait_until(lambda: ": picked" in text_of(browser, "gb-execution"), 120), \
+            (text_of(browser, "gb-execution"), launch.text[-3000:])
 
         # the client's notice that WebGL runs in software (headless, no GPU) would hide part of the scene
         browser.execute_script("document.querySelectorAll('.mantine-Notification-closeButton')"
