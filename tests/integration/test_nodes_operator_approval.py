@@ -8,14 +8,17 @@ import json
 import subprocess
 import sys
 import threading
+import time
 
 import pytest
 from helpers.launch import REPO, Launch, wait_until
 
 from msgs import keys
-from msgs.codec import decode
+from msgs.codec import decode, encode
+from msgs.header import Header
+from msgs.objects import DetectedObject, ObjectList
 from msgs.operator import Approval, PlanRejection, Proposal
-from msgs.robot import StopCommand
+from msgs.robot import JointTrajectory, StopCommand
 from nodes.runtime.session import open_zenoh
 
 pytestmark = pytest.mark.integration
@@ -96,4 +99,55 @@ def test_operator_policy_proposals_approve_reject_stop(model_path):
     finally:
         if heard is not None:
             heard.close()
+        launch.stop()
+
+
+def test_an_approval_of_a_plan_whose_object_moved_is_refused_and_nothing_moves():
+    """Perception here is the test: it publishes the frames (a small can), then the same can 2 cm away. The
+    approval of the first plan is refused by the CLI (the proposals service says why) and, sent anyway on Zenoh,
+    by the operator node, which plans the can again where it is now; the robot gets no trajectory until the new
+    plan is approved."""
+    launch = Launch("--approval", "operator", "--execute", "--only", "ik,planner,robot,executor,operator",
+                    "--table-every", "0")
+    session = None
+    trajectories: list[str] = []
+    try:
+        launch.wait_for(r"all nodes running", 90)
+        session = open_zenoh("client", [launch.router])
+        sub = session.declare_subscriber(keys.robot_trajectory(launch.namespace),
+                                         lambda s: trajectories.append(decode(s.payload.to_bytes(),
+                                                                              JointTrajectory).id))
+        seq = iter(range(1, 1_000_000))
+
+        def frame(x: float) -> None:
+            can = DetectedObject(label="small_can", primitive="cylinder", confidence=0.99, position=(x, 0.10, 0.0),
+                                 radius=0.033, height=0.12)
+            objects = ObjectList(header=Header(sender="perception", seq=next(seq), stamp_ns=time.time_ns(),
+                                               frame_id="base_link"), objects=[can])
+            session.put(keys.objects(launch.namespace), encode(objects))
+
+        frame(0.45)
+        first = launch.wait_for(r"small_can at \(0\.450, 0\.100, 0\.000\) m: .* proposed as ([\w-]+)", 60).group(1)
+        for _ in range(3):  # the can has moved: several frames say so
+            frame(0.47)
+            time.sleep(0.2)
+        refused = glovebox(launch, "approve", first)
+        assert refused.returncode == 1 and f"refused: {first}: object moved 2.0 cm since planned" in refused.stderr
+        session.put(keys.operator_approvals(launch.namespace),
+                    encode(Approval(header=Header(sender="test", stamp_ns=time.time_ns()), plan_id=first,
+                                    by="operator:tester")))
+        launch.wait_for(rf"{first}: approval refused: object moved 2\.0 cm since planned; planning it again where it "
+                        r"is now", 20)
+        again = launch.wait_for(r"small_can at \(0\.470, 0\.100, 0\.000\) m: .* proposed as ([\w-]+)", 30).group(1)
+        assert again != first
+        time.sleep(1.0)
+        assert trajectories == []  # counted on the robot's key: nothing was sent for the moved plan
+
+        done = glovebox(launch, "approve", again)
+        assert done.returncode == 0, done.stderr
+        assert wait_until(lambda: len(trajectories) == 1, 60), launch.text[-2000:]
+        sub.undeclare()
+    finally:
+        if session is not None:
+            session.close()
         launch.stop()
