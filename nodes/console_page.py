@@ -127,7 +127,7 @@ class ConsolePage:
         self.server.initial_camera.look_at = (0.45, 0.0, 0.15)
         self.server.scene.add_grid("/floor", width=1.2, height=1.2, cell_size=0.1, position=(0.4, 0.0, 0.0))
         gui = self.server.gui
-        self.status = gui.add_html("<div id='gb-status'>waiting for the pipeline</div>")
+        self.status = gui.add_html("<div id='gb-status' style='font-size:0.8em'>waiting for the pipeline</div>")
         gui.add_markdown("**Objects**")
         self.objects = gui.add_html(objects_html(ConsoleView()))
         self.object_choice = gui.add_dropdown("Object", options=["(none)"], initial_value="(none)")
@@ -140,8 +140,8 @@ class ConsolePage:
         self.stop_button = gui.add_button("Stop", color="red", hint="halt the robot at once")
         gui.add_markdown("**Execution**")
         self.progress = gui.add_progress_bar(0.0)
-        self.execution = gui.add_html("<div id='gb-execution'>nothing running</div>")
-        self.action = gui.add_html("<div id='gb-action'></div>")
+        self.execution = gui.add_html("<div id='gb-execution' style='font-size:0.8em'>nothing running</div>")
+        self.action = gui.add_html("<div id='gb-action' style='font-size:0.8em'></div>")
         self._drawn: dict[str, int] = {}
         self._scene_names: set[str] = set()
         self._texts: dict[str, str] = {}
@@ -164,7 +164,7 @@ class ConsolePage:
             text = action()
         except Exception as exc:  # a button must never take the page down; the reason is shown
             text = f"{type(exc).__name__}: {exc}"
-        self._set_html(self.action, "action", f"<div id='gb-action'>{html.escape(text)}</div>")
+        self._set_html(self.action, "action", f"<div id='gb-action' style='font-size:0.8em'>{html.escape(text)}</div>")
 
     def _set_html(self, handle, name: str, content: str) -> bool:
         if self._texts.get(name) == content:
@@ -181,7 +181,8 @@ class ConsolePage:
 
     def render(self, view: ConsoleView) -> int:
         """Send what changed; returns how many page elements were updated."""
-        n = int(self._set_html(self.status, "status", f"<div id='gb-status'>{html.escape(view.frame)}</div>"))
+        status = f"<div id='gb-status' style='font-size:0.8em'>{html.escape(view.frame)}</div>"
+        n = int(self._set_html(self.status, "status", status))
         scene = self.server.scene
         if view.cloud is not None and self._changed("cloud", view.cloud_version):
             scene.add_point_cloud("/cloud", view.cloud, colors=(70, 110, 200), point_size=0.006)
@@ -203,7 +204,7 @@ class ConsolePage:
             self._options(self.proposal_choice, waiting)
         if self._changed("execution", view.execution_version):
             n += self._set_html(self.execution, "execution",
-                                f"<div id='gb-execution'>{html.escape(view.execution)}</div>")
+                                f"<div id='gb-execution' style='font-size:0.8em'>{html.escape(view.execution)}</div>")
             self.progress.value = float(view.progress_pct)
         return n
 
