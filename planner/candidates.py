@@ -43,7 +43,7 @@ import numpy as np
 
 from planner.frames import DOWN, frames_from_x_z, horizontal_direction
 from planner.grasp_object import GraspObject
-from planner.gripper_modes import ModeChoice, box_side_mode, encompassing_mode, pinch_mode
+from planner.gripper_modes import MODES, ModeChoice, box_side_mode, encompassing_mode, pinch_mode
 from planner.unique_objects import SPECIAL_RULES, special_rejection
 from robots.catalog import default_catalog
 from robots.gripper import PALM_FACE_X_M, TCP_X_M, pinch_contact_beyond_tcp_m
@@ -70,6 +70,10 @@ PALM_CLEARANCE_M = 0.01
 PINCH_DEPTH_M = 0.01
 """How far below a top edge or rim the pinch contact lies."""
 
+RIM_WRAP_DEPTH_M = 0.02
+"""A bowl's rim wrap: how far below the rim the closing fingertips reach the rim's radius (they then close on
+the outer wall below the rim, which narrows towards the base)."""
+
 
 def pinch_tcp_above_edge_m(width_m: float) -> float:
     """TCP height above the top edge or rim for a pinch across ``width_m`` (m): the fingertips touch an object
@@ -93,7 +97,7 @@ BOX_EDGE_MARGIN_M = 0.015
 """A box side grasp stays this far inside the box's top and bottom edges."""
 
 FAMILY_OF = {"cylinder_side": "side", "box_side": "side", "cylinder_top": "top", "box_top": "top",
-             "bowl_lip": "top"}
+             "bowl_lip": "top", "bowl_rim": "top"}
 
 
 @dataclass(slots=True)
@@ -193,14 +197,19 @@ def _catalog_parts(obj: GraspObject):
     return default_catalog().get(obj.name).parts if obj.from_catalog and obj.name in default_catalog() else []
 
 
-def bowl_wall_inset_m(obj: GraspObject) -> float:
-    """How far inside the rim (m, horizontally) the wall's mid-thickness is ``PINCH_DEPTH_M`` below the rim: a
-    catalog bowl's wall slopes in from ``radius`` at the rim to ``base_radius`` at the floor over its height; a
-    bowl of unknown shape is taken as straight-walled (0)."""
+def bowl_wall_slope_rad(obj: GraspObject) -> float:
+    """How far a bowl's wall leans from the vertical (rad): a catalog bowl's wall slopes in from ``radius`` at the
+    rim to ``base_radius`` at the floor over its height; a bowl of unknown shape is taken as straight-walled (0)."""
     bowl = next((p for p in _catalog_parts(obj) if p.shape == "bowl"), None)
     if bowl is None:
         return 0.0
-    return PINCH_DEPTH_M * (bowl.radius - bowl.base_radius) / bowl.height
+    return math.atan2(bowl.radius - bowl.base_radius, bowl.height)
+
+
+def bowl_wall_inset_m(obj: GraspObject) -> float:
+    """How far inside the rim (m, horizontally) the wall's mid-thickness is ``PINCH_DEPTH_M`` below the rim:
+    PINCH_DEPTH_M · tan(bowl_wall_slope_rad)."""
+    return PINCH_DEPTH_M * math.tan(bowl_wall_slope_rad(obj))
 
 
 def bowl_lip(obj: GraspObject, base: np.ndarray, mirrored: bool = False) -> list[GraspCandidate]:
@@ -221,6 +230,25 @@ def bowl_lip(obj: GraspObject, base: np.ndarray, mirrored: bool = False) -> list
     return _candidates("bowl_lip", pinch_mode(obj.wall_m), tcps, rots, labels)
 
 
+def bowl_fits_a_wrap(obj: GraspObject) -> bool:
+    """A bowl whose rim the open fingers can wrap from outside (its diameter within the basic or wide span)."""
+    return not encompassing_mode(2 * obj.radius).reason and MODES[encompassing_mode(2 * obj.radius).mode].encompassing
+
+
+def bowl_rim(obj: GraspObject, base: np.ndarray) -> list[GraspCandidate]:
+    """Top-down wrap of the rim from outside (ours): x = −ẑ down the bowl's axis, z = R_z(kΔ)·x̂₀ rolled as a can's
+    top grasp, mode by the rim's diameter; the fingertips reach the rim's radius ``RIM_WRAP_DEPTH_M`` below the rim,
+    so they close on the outer wall under it, where it narrows towards the base: the wall's outward normal there
+    points down, the fingers' forces point up, and the bowl sits in the closed fingers as in a cup holder."""
+    o = np.asarray(obj.start, dtype=float)  # centre of the rim circle
+    z = _turns(horizontal_direction(base, o), _TOP_ANGLES)
+    rots = frames_from_x_z(np.tile(DOWN, (len(z), 1)), z)
+    rim_z = obj.position[2] + obj.height
+    tcps = np.tile([o[0], o[1], rim_z + pinch_contact_beyond_tcp_m(2 * obj.radius) - RIM_WRAP_DEPTH_M], (len(z), 1))
+    labels = ["rim wrap"] + [f"rim wrap rolled {a:.1f} rad" for a in _TOP_ANGLES[1:]]
+    return _candidates("bowl_rim", encompassing_mode(2 * obj.radius), tcps, rots, labels)
+
+
 def bowl_lip_mirrored(obj: GraspObject, base: np.ndarray) -> list[GraspCandidate]:
     """The lip walk again with the hand rolled by π (finger A inside the bowl instead of outside)."""
     return bowl_lip(obj, base, mirrored=True)
@@ -237,27 +265,45 @@ def _box_axes(obj: GraspObject) -> tuple[np.ndarray, np.ndarray]:
     return np.array([c, s, 0.0]), np.array([-s, c, 0.0])
 
 
+def pinched_part(obj: GraspObject) -> tuple[float, float, float]:
+    """(dx, dy, top z above the base) m of the solid a box's top pinch closes on: for a catalog object built of
+    stacked boxes, the one with the tallest sides among those the open fingers can reach from above (every part
+    above it no wider: the scale's 5 cm tall base under its 2 cm platform, 1 cm narrower on each side), so the
+    fingertips press on the most face; else the box primitive itself."""
+    boxes = [p for p in _catalog_parts(obj) if p.shape == "box"]
+
+    def top(p):
+        return p.center[2] + p.size[2] / 2
+
+    def reachable(p):
+        return all(q.size[0] <= p.size[0] + 1e-9 and q.size[1] <= p.size[1] + 1e-9 for q in boxes if top(q) > top(p))
+
+    parts = [p for p in boxes if reachable(p)]
+    if not parts:
+        return obj.size[0], obj.size[1], obj.size[2]
+    best = max(parts, key=lambda p: (p.size[2], top(p)))
+    return best.size[0], best.size[1], top(best)
+
+
 def top_part_size(obj: GraspObject) -> tuple[float, float]:
-    """(dx, dy) m of the solid a top pinch closes on: for a catalog box object the box part that reaches its top
-    (the scale's platform is narrower than its base), else the box primitive's own."""
-    dz = obj.size[2]
-    tops = [p for p in _catalog_parts(obj) if p.shape == "box" and abs(p.center[2] + p.size[2] / 2 - dz) < 1e-6]
-    return (tops[0].size[0], tops[0].size[1]) if tops else (obj.size[0], obj.size[1])
+    """(dx, dy) m of the part a top pinch closes on (``pinched_part``)."""
+    dx, dy, _ = pinched_part(obj)
+    return dx, dy
 
 
 def box_top(obj: GraspObject, base: np.ndarray) -> list[GraspCandidate]:
     dx, dy, dz = obj.size
-    top_dx, top_dy = top_part_size(obj)
+    top_dx, top_dy, part_top = pinched_part(obj)
     ex, ey = _box_axes(obj)
     o = np.asarray(obj.start, dtype=float)
     x0 = horizontal_direction(base, o)
     # closing across the shorter side first, pointing away from the robot; then rolled by π
-    # the pinch contact PINCH_DEPTH_M below the top, where the fingertips touch the top part's width
+    # the pinch contact PINCH_DEPTH_M below the pinched part's top, where the fingertips touch its width
     across = [(ey, dy, top_dy), (ex, dx, top_dx)] if dx >= dy else [(ex, dx, top_dx), (ey, dy, top_dy)]
     out = []
     for axis, width, top_width in across:
         axis = axis if np.dot(axis, x0) >= 0 else -axis
-        tcp = np.array([[o[0], o[1], obj.position[2] + dz + pinch_tcp_above_edge_m(top_width)]] * 2)
+        tcp = np.array([[o[0], o[1], obj.position[2] + part_top + pinch_tcp_above_edge_m(top_width)]] * 2)
         rots = frames_from_x_z(np.tile(DOWN, (2, 1)), np.stack((axis, -axis)))
         labels = [f"top pinch across {width * 100:.1f} cm", f"top pinch across {width * 100:.1f} cm, rolled π"]
         out += _candidates("box_top", pinch_mode(width), tcp, rots, labels)
@@ -301,7 +347,8 @@ def _families(obj: GraspObject) -> list[tuple[str, callable]]:
     if obj.primitive == "cylinder":
         return [("side", cylinder_side), ("side", cylinder_side_mirrored), ("top", cylinder_top)]
     if obj.primitive == "bowl":
-        return [("top", bowl_lip), ("top", bowl_lip_mirrored)]
+        lips = [("top", bowl_lip), ("top", bowl_lip_mirrored)]
+        return [("top", bowl_rim), *lips] if bowl_fits_a_wrap(obj) else lips
     if box_is_standing(obj):
         return [("side", box_side), ("top", box_top)]
     return [("top", box_top)]

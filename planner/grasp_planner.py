@@ -15,7 +15,7 @@ Order of work for a request:
    or the target on its approach-to-grasp line is refused without IK (the IK would refuse it too, slowly).
 4. one IK batch of what is left (approach and grasp pose and the straight line between them); first-feasible
    stops the batch at the first success (``stop_at_first``), ranked checks them all and orders the feasible
-   ones by planner.grasp_quality (task-preferred family first when a task is given).
+   ones by planner.grasp_quality (grip margin and kinematics; task-preferred family first when a task is given).
 5. every "ok" is re-checked before it becomes a plan (``answer_mismatch``: both joint vectors within limits,
    pinocchio's FK of each giving its pose), so a faulty or remote checker cannot produce a wrong plan.
 
@@ -40,7 +40,8 @@ from msgs.ik import IKBatchRequest, IKCandidate, IKCandidateResult
 from planner.candidates import APPROACH_BACKOFF_M, FAMILY_OF, GraspCandidate, generate_candidates
 from planner.failing_ik_checker import FORCED_REASON, ForcedFailureIKChecker
 from planner.grasp_object import GraspObject, ObjectRefused, resolve_object
-from planner.grasp_quality import grasp_score
+from planner.grasp_quality import grasp_score, ranked_score
+from planner.grip_margin import grip_margin
 from planner.gripper_clearance import gripper_collisions
 from planner.ik_interface import IKChecker
 from robots.catalog import Catalog
@@ -340,6 +341,8 @@ def _plan_of(header: Header, obj: GraspObject, c: GraspCandidate, quat: np.ndarr
         header=header, success=True, reason="ok", object=obj.name, strategy=c.strategy, mode=c.mode,
         eef=Pose(tuple(c.position.tolist()), q),
         approach=Pose(tuple(c.approach_position.tolist()), q),
-        q_eef=q_eef, q_approach=q_app, score=grasp_score(np.array(q_eef), np.array(q_app)),
+        q_eef=q_eef, q_approach=q_app,
+        score=ranked_score(grip_margin(c.strategy, c.mode, obj, c.position, c.rotation),
+                           grasp_score(np.array(q_eef), np.array(q_app))),
         attempts=c.index + 1, detected=request.object, urdf=urdf, tcp_frame=tcp_frame,
     )

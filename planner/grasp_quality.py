@@ -1,6 +1,13 @@
 """The quality score that orders feasible grasps in ``--ranked`` mode.
 
-score = ½ · joint-limit margin + ½ · dexterity, both in [0, 1], higher is better:
+score = ⅔ · grip margin + ⅓ · kinematic score, in [0, 1], higher is better. The grip margin
+(planner/grip_margin.py: friction-cone margin of the fingertip pushes × the fraction of the fingers that land on the
+object) says whether the contacts can hold; the kinematic score = ½ · joint-limit margin + ½ · dexterity says how
+comfortably the arm gets there. The grip weighs more: measured in physics (glovebox bench pick --ranked), the
+kinematic score alone picked pinches over wraps that held more often (ranked 66.0 % held against first-feasible's
+72.7 %; docs/robotiq_3f.md).
+
+Kinematic terms:
 
 - joint-limit margin m = 2 · min over the 7 joints and over both joint vectors (q_eef, q_approach) of
   min(q − q_lo, q_hi − q) / (q_hi − q_lo): 1 with every joint mid-range, 0 with one at a limit. A grasp
@@ -49,5 +56,14 @@ def dexterity(q: np.ndarray) -> float:
 
 
 def grasp_score(q_eef: np.ndarray, q_approach: np.ndarray) -> float:
-    """½ · joint_limit_margin(q_eef, q_approach) + ½ · dexterity(q_eef)."""
+    """The kinematic score: ½ · joint_limit_margin(q_eef, q_approach) + ½ · dexterity(q_eef)."""
     return 0.5 * joint_limit_margin(q_eef, q_approach) + 0.5 * dexterity(q_eef)
+
+
+GRIP_WEIGHT = 2.0 / 3.0
+"""Weight of the grip margin in the ranked score (the kinematic score has the rest)."""
+
+
+def ranked_score(grip_margin: float, kinematic: float) -> float:
+    """GRIP_WEIGHT · grip_margin + (1 − GRIP_WEIGHT) · kinematic, both in [0, 1]."""
+    return GRIP_WEIGHT * grip_margin + (1.0 - GRIP_WEIGHT) * kinematic

@@ -188,6 +188,10 @@ def test_carried_object_is_checked_during_lift(checker):
 def test_small_bowl_lip_pinch_is_refused_where_the_open_finger_meets_its_far_wall(checker, motion):
     """Open straight fingers 0.085 m beyond the TCP, the pinch contact 0.047 m beyond it 1 cm below the rim: the
     inside finger reaches 4.8 cm into a 5.5 cm deep bowl of 6 cm radius and meets the far wall (docs/robotiq_3f.md)."""
-    plan, obstacles, target, parts = _plan(checker, "small_bowl", 0.5, 0.2)
+    # the planner now wraps the small bowl's rim first; the lip pinch is one of its ranked alternatives
+    request = grasp_request(catalog_object("small_bowl", 0.5, 0.2), ranked=True)
+    ranked = plan_grasp(request, checker)
+    plan = next(p for p in [ranked, *ranked.alternatives] if p.strategy == "bowl_lip")
+    obstacles, target, parts = pick_scene(plan, request.obstacles)
     result = motion.plan(load_home(), plan, obstacles, target, parts)
     assert not result.ok and result.reason == "no_path" and "small_bowl" in result.detail

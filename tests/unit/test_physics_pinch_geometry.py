@@ -74,7 +74,7 @@ def test_at_width_zero_the_fingertips_meet_at_the_closure_point(pinch_hand):
     ("small_bowl", "bowl_lip", lambda o: o.wall_m),
     ("large_bowl", "bowl_lip", lambda o: o.wall_m),
     ("sealing_tape", "cylinder_top", lambda o: 2 * o.radius),
-    ("scale", "box_top", lambda o: min(C.top_part_size(o))),  # its platform, narrower than the base
+    ("scale", "box_top", lambda o: min(C.top_part_size(o))),  # its base, under the narrower platform
 ])
 def test_the_planners_pinch_contact_is_where_the_physics_fingertips_touch(name, strategy, width_of):
     obj = resolve_object(catalog_object(name, 0.5, 0.1))
@@ -82,7 +82,7 @@ def test_the_planners_pinch_contact_is_where_the_physics_fingertips_touch(name, 
     width = width_of(obj)
     world = build_world([], mode="pinch", hand_at=(c.position, c.rotation))
     tips = _inner_tip_edges(world, pinch_closure_angle_rad(width))
-    top = obj.position[2] + (obj.height if strategy != "box_top" else obj.size[2])
+    top = obj.position[2] + (obj.height if strategy != "box_top" else C.pinched_part(obj)[2])
     for p in tips.values():  # TCP frame: x down here, so the contact's height is the TCP's minus x
         assert c.position[2] - p[0] == pytest.approx(top - C.PINCH_DEPTH_M, abs=1e-9)
     if strategy == "bowl_lip":  # on the sloped wall's mid-thickness at that depth

@@ -78,7 +78,7 @@ def assert_plan_valid(plan, request):
     assert np.allclose(plan.approach.position, back, atol=1e-12)
     assert plan.approach.orientation == plan.eef.orientation
     # the mode takes the object across the closing direction
-    width = obj.wall_m if obj.primitive == "bowl" else obj.width_across_m
+    width = obj.wall_m if plan.strategy == "bowl_lip" else obj.width_across_m  # a rim wrap takes the diameter
     if plan.strategy == "box_side":
         rot = rotation_from_quaternion(plan.eef.orientation)
         ex = np.array([math.cos(obj.yaw_rad), math.sin(obj.yaw_rad), 0.0])

@@ -100,7 +100,7 @@ def describe_plan(plan) -> str:
             f"  approach    position {_vec(plan.approach.position)} m (backed off along the gripper's -x)",
             f"  q grasp     {_vec(plan.q_eef)} rad (s l e u r b t)",
             f"  q approach  {_vec(plan.q_approach)} rad",
-            f"  score       {plan.score:.3f} (joint-limit margin and dexterity, 0..1)",
+            f"  score       {plan.score:.3f} (grip margin, joint-limit margin and dexterity, 0..1)",
         ]
     lines.append(f"  attempts    {plan.attempts}, {len(plan.rejections)} rejected, {plan.elapsed_ms:.2f} ms")
     for r in plan.rejections:

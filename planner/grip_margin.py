@@ -1,0 +1,127 @@
+"""The grip margin of a grasp candidate: how firmly its planned contacts can hold, from the planner's own geometry
+(thesis §6.2.4: rank grasps by the grasp metrics of its chapter 2, not by the arm's posture alone).
+
+Two terms, both in [0, 1], multiplied:
+
+- **friction-cone margin** (the contact-level core of the force-closure metrics): a straight finger turning about
+  its knuckle (robots/gripper.py, the model the planner and the physics hand share) pushes its fingertip along its
+  motion, perpendicular to the finger: d(θ) = (−sin θ, ±cos θ) in the TCP's (x, z) plane, θ the closure angle at
+  which the tips reach the width w across the closing direction (``pinch_closure_angle_rad``). A fingertip stays
+  where it touches when d lies inside the friction cone about the surface's inward normal −n: the angle
+  γ = ∠(d, −n) ≤ atan μ. Margin = min over the closing fingers of (atan μ − γ) / atan μ, clipped to [0, 1].
+  Surfaces in the TCP frame: a can's or box's vertical side is parallel to x (γ = θ); a bowl wall leaning α from
+  the vertical gives γ = |θ − α| on its outer face and θ + α on its inner face (the inside fingertip is pushed up
+  the wall and over the rim: 0 margin for the catalog bowls' lips, which is what the physics shows).
+  An encompassing grasp (basic or wide mode wrapped around a side or a rim) surrounds the section: the object
+  cannot leave the closing plane without passing a finger or the palm, so its margin is 1.
+- **contact count**: the fraction of the closing fingers whose pad (FINGER_WIDTH_M wide along the TCP's y, at the
+  mode's spread) lands on the object (at least half of it): a side grasp of the small can puts one of B/C
+  (±0.035 m along the vertical y) above its top.
+
+Not in the margin: the grip force against the weight (every catalog object weighs less than a tenth of μ · 3 · 30 N
+fingertip force), and the fingertip's distance below the edge (``PINCH_DEPTH_M`` for every pinch: the same for all
+candidates of an object, so it does not rank them).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planner.gripper_modes import MODES
+from robots.gripper import FINGER_WIDTH_M, finger_boxes, pinch_closure_angle_rad
+
+DEFAULT_FRICTION = 0.5
+"""μ for an object that is not in the catalog: the catalog's (conservative) rubber-on-steel value."""
+
+
+def _friction(obj) -> float:
+    from robots.catalog import default_catalog
+
+    catalog = default_catalog()
+    return catalog.get(obj.name).friction if obj.from_catalog and obj.name in catalog else DEFAULT_FRICTION
+
+
+def _wall_slope_rad(obj) -> float:
+    from planner.candidates import bowl_wall_slope_rad
+
+    return bowl_wall_slope_rad(obj)
+
+
+def closing_fingers(mode: str) -> list[tuple[str, float, float]]:
+    """(finger, y m, side ±1 along the TCP's z) of the fingers that close in ``mode`` (scissor: B and C only)."""
+    out = []
+    for b in finger_boxes(mode):
+        f = b.name[-1]
+        if mode == "scissor" and f == "a":
+            continue
+        out.append((f, float(b.center[1]), math.copysign(1.0, b.center[2])))
+    return out
+
+
+def width_across(strategy: str, obj) -> float:
+    """The width (m) the fingertips close on for ``strategy``: a bowl lip's wall, a can's diameter, a box's part."""
+    from planner.candidates import top_part_size
+
+    if strategy == "bowl_lip":
+        return obj.wall_m
+    if strategy == "box_top":
+        return min(top_part_size(obj))
+    return obj.width_across_m
+
+
+def friction_cone_margin(strategy: str, mode: str, obj, position: np.ndarray, rotation: np.ndarray) -> float:
+    """(atan μ − worst fingertip push angle from the inward normal) / atan μ in [0, 1]; 1 for a wrap."""
+    if MODES[mode].encompassing:
+        return 1.0
+    mu = _friction(obj)
+    cone = math.atan(mu)
+    theta = pinch_closure_angle_rad(width_across(strategy, obj))
+    alpha = _wall_slope_rad(obj) if strategy == "bowl_lip" else 0.0
+    worst = theta
+    if alpha:
+        # which side of the wall a finger is on: the TCP's z points along ±(outward radial) on a lip
+        outward = float(np.dot(rotation[:, 2], _radial_at(obj, position)))
+        for _, _, side in closing_fingers(mode):
+            outside = side * outward > 0  # this finger stands on the side z points to; outward there: outside
+            worst = max(worst, abs(theta - alpha) if outside else theta + alpha)
+    return float(np.clip((cone - worst) / cone, 0.0, 1.0))
+
+
+def _radial_at(obj, position: np.ndarray) -> np.ndarray:
+    """The horizontal unit vector from the bowl's axis out to the TCP ``position`` of a lip candidate."""
+    r = np.asarray(position, dtype=float) - np.asarray(obj.start, dtype=float)
+    r[2] = 0.0
+    n = float(np.linalg.norm(r))
+    return r / n if n > 0 else r
+
+
+def contact_fraction(strategy: str, mode: str, obj, position: np.ndarray, rotation: np.ndarray) -> float:
+    """The fraction of the closing fingers whose pad band along the TCP's y meets the object's extent there."""
+    fingers = closing_fingers(mode)
+    y_axis = np.asarray(rotation[:, 1], dtype=float)
+    touching = 0
+    for _, y, _ in fingers:
+        centre = np.asarray(position, dtype=float) + y * y_axis
+        if abs(y_axis[2]) > 0.5:  # a side grasp: y is vertical, the object spans its base to its top
+            lo, hi = obj.position[2], obj.position[2] + (obj.size[2] if obj.primitive == "box" else obj.height)
+            z_lo, z_hi = sorted((centre[2] - FINGER_WIDTH_M / 2 * abs(y_axis[2]),
+                                 centre[2] + FINGER_WIDTH_M / 2 * abs(y_axis[2])))
+            touching += int(min(z_hi, hi) - max(z_lo, lo) >= FINGER_WIDTH_M / 2)  # half the pad on it at least
+        else:  # from above: the pad within the object's half extent along y
+            half = obj.radius if obj.primitive != "box" else _box_half_extent(obj, y_axis)
+            touching += int(abs(y) - FINGER_WIDTH_M / 2 < half)
+    return touching / len(fingers) if fingers else 0.0
+
+
+def _box_half_extent(obj, direction: np.ndarray) -> float:
+    c, s = math.cos(obj.yaw_rad), math.sin(obj.yaw_rad)
+    ex, ey = np.array([c, s, 0.0]), np.array([-s, c, 0.0])
+    return abs(float(np.dot(direction, ex))) * obj.size[0] / 2 + abs(float(np.dot(direction, ey))) * obj.size[1] / 2
+
+
+def grip_margin(strategy: str, mode: str, obj, position: np.ndarray, rotation: np.ndarray) -> float:
+    """friction_cone_margin × contact_fraction, in [0, 1] (see the module docstring)."""
+    cone = friction_cone_margin(strategy, mode, obj, position, rotation)
+    return cone * contact_fraction(strategy, mode, obj, position, rotation)
