@@ -182,3 +182,31 @@ def test_gripper_constants_match_the_urdf():
     assert palm_to_tcp.translation[0] - half[0] == pytest.approx(C.TCP_TO_PALM_M)
     assert half[1] == pytest.approx(C.PALM_HALF_HEIGHT_M)
     assert PINCH_CLOSURE_BEYOND_TCP_M < pinch_contact_beyond_tcp_m(0.1) < FINGER_LENGTH_M - C.TCP_TO_PALM_M
+
+
+def test_a_bowl_the_fingers_can_span_is_wrapped_at_the_rim_before_its_lip_is_pinched():
+    obj = resolve_object(catalog_object("small_bowl", 0.45, 0.1))
+    cands = C.generate_candidates(obj)
+    rims = [c for c in cands if c.strategy == "bowl_rim"]
+    assert len(rims) == C.TOP_ROLLS and cands[:len(rims)] == rims  # first, then the 26 lip pinches
+    assert {c.strategy for c in cands[len(rims):]} == {"bowl_lip"}
+    rim_z = obj.position[2] + obj.height
+    for c in rims:
+        assert c.mode == "basic" and not c.rejection
+        assert np.allclose(c.rotation[:, 0], [0, 0, -1]) and np.allclose(c.position[:2], [0.45, 0.1])
+        # the closing fingertips reach the rim's radius RIM_WRAP_DEPTH_M below the rim
+        reach = c.position + pinch_contact_beyond_tcp_m(2 * obj.radius) * c.rotation[:, 0]
+        assert reach[2] == pytest.approx(rim_z - C.RIM_WRAP_DEPTH_M)
+    # the large bowl's 20 cm rim is wider than the open fingers: lip pinches only, no refused wraps listed
+    assert {c.strategy for c in _cands("large_bowl")} == {"bowl_lip"}
+
+
+def test_a_stepped_box_is_pinched_on_its_tallest_reachable_part():
+    scale = resolve_object(catalog_object("scale", 0.45, 0.1))
+    dx, dy, top = C.pinched_part(scale)
+    assert (dx, dy, top) == pytest.approx((0.14, 0.11, 0.05))  # the base, not the 2 cm platform above it
+    c = C.generate_candidates(scale)[0]
+    contact = c.position + pinch_contact_beyond_tcp_m(0.11) * c.rotation[:, 0]
+    assert contact[2] == pytest.approx(0.05 - C.PINCH_DEPTH_M)
+    plain = resolve_object(custom_primitive("box", 0.45, 0.1, size=(0.12, 0.08, 0.05)))
+    assert C.pinched_part(plain) == pytest.approx((0.12, 0.08, 0.05))
