@@ -74,6 +74,9 @@ RIM_WRAP_DEPTH_M = 0.02
 """A bowl's rim wrap: how far below the rim the closing fingertips reach the rim's radius (they then close on
 the outer wall below the rim, which narrows towards the base)."""
 
+RIM_WRAP_TILTS_RAD = (0.0, 0.3, 0.5)
+"""Lean of a rim wrap's approach away from the robot (rad): straight down first, then leaning."""
+
 
 def pinch_tcp_above_edge_m(width_m: float) -> float:
     """TCP height above the top edge or rim for a pinch across ``width_m`` (m): the fingertips touch an object
@@ -236,17 +239,26 @@ def bowl_fits_a_wrap(obj: GraspObject) -> bool:
 
 
 def bowl_rim(obj: GraspObject, base: np.ndarray) -> list[GraspCandidate]:
-    """Top-down wrap of the rim from outside (ours): x = −ẑ down the bowl's axis, z = R_z(kΔ)·x̂₀ rolled as a can's
-    top grasp, mode by the rim's diameter; the fingertips reach the rim's radius ``RIM_WRAP_DEPTH_M`` below the rim,
+    """Wrap of the rim from outside, from above (ours): x down the bowl's axis, z = R_z(kΔ)·x̂₀ rolled as a can's top
+    grasp, mode by the rim's diameter; the fingertips reach the rim's radius ``RIM_WRAP_DEPTH_M`` below the rim,
     so they close on the outer wall under it, where it narrows towards the base: the wall's outward normal there
-    points down, the fingers' forces point up, and the bowl sits in the closed fingers as in a cup holder."""
+    points down, the fingers' forces point up, and the bowl sits in the closed fingers as in a cup holder. Then the
+    same rolls with x leaning ``RIM_WRAP_TILTS_RAD`` away from the robot about that point (the wrist comes back
+    towards the shoulder: a bowl beyond the reach of the straight-down wrap)."""
     o = np.asarray(obj.start, dtype=float)  # centre of the rim circle
-    z = _turns(horizontal_direction(base, o), _TOP_ANGLES)
-    rots = frames_from_x_z(np.tile(DOWN, (len(z), 1)), z)
-    rim_z = obj.position[2] + obj.height
-    tcps = np.tile([o[0], o[1], rim_z + pinch_contact_beyond_tcp_m(2 * obj.radius) - RIM_WRAP_DEPTH_M], (len(z), 1))
-    labels = ["rim wrap"] + [f"rim wrap rolled {a:.1f} rad" for a in _TOP_ANGLES[1:]]
-    return _candidates("bowl_rim", encompassing_mode(2 * obj.radius), tcps, rots, labels)
+    x0 = horizontal_direction(base, o)
+    z = _turns(x0, _TOP_ANGLES)
+    reach = np.array([o[0], o[1], obj.position[2] + obj.height - RIM_WRAP_DEPTH_M])
+    beyond = pinch_contact_beyond_tcp_m(2 * obj.radius)
+    out = []
+    for tilt in RIM_WRAP_TILTS_RAD:
+        x = math.cos(tilt) * DOWN + math.sin(tilt) * x0
+        rots = frames_from_x_z(np.tile(x, (len(z), 1)), z)
+        tcps = np.tile(reach - beyond * x, (len(z), 1))
+        lean = f", leaning {tilt:.1f} rad" if tilt else ""
+        labels = [f"rim wrap{lean}"] + [f"rim wrap rolled {a:.1f} rad{lean}" for a in _TOP_ANGLES[1:]]
+        out += _candidates("bowl_rim", encompassing_mode(2 * obj.radius), tcps, rots, labels)
+    return out
 
 
 def bowl_lip_mirrored(obj: GraspObject, base: np.ndarray) -> list[GraspCandidate]:

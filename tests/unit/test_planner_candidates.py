@@ -188,15 +188,18 @@ def test_a_bowl_the_fingers_can_span_is_wrapped_at_the_rim_before_its_lip_is_pin
     obj = resolve_object(catalog_object("small_bowl", 0.45, 0.1))
     cands = C.generate_candidates(obj)
     rims = [c for c in cands if c.strategy == "bowl_rim"]
-    assert len(rims) == C.TOP_ROLLS and cands[:len(rims)] == rims  # first, then the 26 lip pinches
+    assert len(rims) == C.TOP_ROLLS * len(C.RIM_WRAP_TILTS_RAD) and cands[:len(rims)] == rims  # then the lips
     assert {c.strategy for c in cands[len(rims):]} == {"bowl_lip"}
     rim_z = obj.position[2] + obj.height
-    for c in rims:
+    away = np.array([0.45, 0.1, 0.0]) / np.linalg.norm([0.45, 0.1])
+    for k, c in enumerate(rims):
         assert c.mode == "basic" and not c.rejection
-        assert np.allclose(c.rotation[:, 0], [0, 0, -1]) and np.allclose(c.position[:2], [0.45, 0.1])
-        # the closing fingertips reach the rim's radius RIM_WRAP_DEPTH_M below the rim
+        # straight down first, then leaning away from the robot by each tilt in turn
+        tilt = C.RIM_WRAP_TILTS_RAD[k // C.TOP_ROLLS]
+        assert c.rotation[:, 0] == pytest.approx(math.cos(tilt) * np.array([0, 0, -1.0]) + math.sin(tilt) * away)
+        # the closing fingertips reach the rim's radius RIM_WRAP_DEPTH_M below the rim, on the bowl's axis
         reach = c.position + pinch_contact_beyond_tcp_m(2 * obj.radius) * c.rotation[:, 0]
-        assert reach[2] == pytest.approx(rim_z - C.RIM_WRAP_DEPTH_M)
+        assert reach == pytest.approx([0.45, 0.1, rim_z - C.RIM_WRAP_DEPTH_M])
     # the large bowl's 20 cm rim is wider than the open fingers: lip pinches only, no refused wraps listed
     assert {c.strategy for c in _cands("large_bowl")} == {"bowl_lip"}
 
