@@ -3,9 +3,9 @@
 The Robotiq closes each finger at the set speed until the motor current passes the force setting; a finger
 that stops that way before its full-closure stop reports "object detected" (manual, gDTx status) and keeps
 its grip force. Here: each active finger's drive target runs from its present tendon length towards full
-closure at ``CLOSING_RATE_RAD_S``; a finger is *stalled* once its tendon has moved less than
-``STALL_SPEED_RAD_S`` for ``STALL_TIME_S`` while its drive pushes with at least ``STALL_FORCE_FRACTION`` of
-its limit. Stalled before ``TENDON_FULL_RAD − FULL_MARGIN_RAD``: object detected. The target keeps running,
+closure at ``CLOSING_RATE_RAD_S``; a finger is *stalled* once its tendon has stayed within ``STALL_BAND_RAD``
+(one position count) for ``STALL_TIME_S`` while its drive pushes with at least ``STALL_FORCE_FRACTION`` of its
+limit. Stalled before ``TENDON_FULL_RAD − FULL_MARGIN_RAD``: object detected. The target keeps running,
 so the saturated drive keeps squeezing with the grip force, as the real gripper does.
 
 The Robotiq's fingers are driven through worm gears, which an object cannot backdrive: a finger that has closed
@@ -25,12 +25,17 @@ from robots.physics.robotiq_hand import (
     CLOSING_RATE_RAD_S,
     DRIVE_TORQUE_MAX_NM,
     FINGERS,
+    ROBOTIQ_POSITION_MAX,
     TENDON_FULL_RAD,
     active_fingers,
     robotiq_position,
 )
 
-STALL_SPEED_RAD_S = 0.02
+STALL_BAND_RAD = TENDON_FULL_RAD / ROBOTIQ_POSITION_MAX
+"""A stalled finger's tendon stays within this of where it was STALL_TIME_S ago: one Robotiq position count
+(≈ 0.01 rad), what the gripper itself can see. (An instantaneous-speed rule, |dL/dt| < 0.02 rad/s, missed fingers
+that stood still to within a tenth of a count but chattered at ±0.05 rad/s against the worm-gear brake: B and C on
+the sealing tape's top pinch, stopped exactly where predicted and aborted as "did not detect".)"""
 STALL_TIME_S = 0.10
 STALL_FORCE_FRACTION = 0.9
 FULL_MARGIN_RAD = 0.05
@@ -58,6 +63,7 @@ class HandCloser:
         self.fingers = active_fingers(world.mode)
         self.closing = False
         self._still_s = dict.fromkeys(FINGERS, 0.0)
+        self._anchor = dict.fromkeys(FINGERS, 0.0)
         self._stalled = dict.fromkeys(FINGERS, False)
         self._brake = {f: world.model.actuator(f"finger_{f}_brake").id for f in FINGERS}
 
@@ -68,7 +74,7 @@ class HandCloser:
         self.closing = True
         for f in self.fingers:
             self.world.data.ctrl[self.world.finger_act[f]] = self._length(f)
-            self._still_s[f], self._stalled[f] = 0.0, False
+            self._still_s[f], self._stalled[f], self._anchor[f] = 0.0, False, self._length(f)
 
     def open(self) -> None:
         self.closing = False
@@ -86,9 +92,12 @@ class HandCloser:
             d.ctrl[a] = min(d.ctrl[a] + CLOSING_RATE_RAD_S * dt, TENDON_FULL_RAD)
             b = self._brake[f]
             d.ctrl[b] = max(d.ctrl[b], float(d.ten_length[self.world.finger_tendon[f]]) - RATCHET_SLACK_RAD)
-            speed = abs(float(d.ten_velocity[self.world.finger_tendon[f]]))
+            length = float(d.ten_length[self.world.finger_tendon[f]])
             pushing = abs(float(d.actuator_force[a])) >= STALL_FORCE_FRACTION * DRIVE_TORQUE_MAX_NM
-            self._still_s[f] = self._still_s[f] + dt if (speed < STALL_SPEED_RAD_S and pushing) else 0.0
+            if pushing and abs(length - self._anchor[f]) < STALL_BAND_RAD:
+                self._still_s[f] += dt
+            else:  # moving (or not pushing): the window starts again here
+                self._still_s[f], self._anchor[f] = 0.0, length
             if self._still_s[f] >= STALL_TIME_S:
                 self._stalled[f] = True
 
