@@ -29,7 +29,9 @@ import math
 
 import numpy as np
 
+from planner.candidates import bowl_wall_slope_rad, top_part_size
 from planner.gripper_modes import MODES
+from robots.catalog import default_catalog
 from robots.gripper import FINGER_WIDTH_M, finger_boxes, pinch_closure_angle_rad
 
 DEFAULT_FRICTION = 0.5
@@ -37,16 +39,8 @@ DEFAULT_FRICTION = 0.5
 
 
 def _friction(obj) -> float:
-    from robots.catalog import default_catalog
-
     catalog = default_catalog()
     return catalog.get(obj.name).friction if obj.from_catalog and obj.name in catalog else DEFAULT_FRICTION
-
-
-def _wall_slope_rad(obj) -> float:
-    from planner.candidates import bowl_wall_slope_rad
-
-    return bowl_wall_slope_rad(obj)
 
 
 def closing_fingers(mode: str) -> list[tuple[str, float, float]]:
@@ -62,8 +56,6 @@ def closing_fingers(mode: str) -> list[tuple[str, float, float]]:
 
 def width_across(strategy: str, obj) -> float:
     """The width (m) the fingertips close on for ``strategy``: a bowl lip's wall, a can's diameter, a box's part."""
-    from planner.candidates import top_part_size
-
     if strategy == "bowl_lip":
         return obj.wall_m
     if strategy == "box_top":
@@ -78,7 +70,7 @@ def friction_cone_margin(strategy: str, mode: str, obj, position: np.ndarray, ro
     mu = _friction(obj)
     cone = math.atan(mu)
     theta = pinch_closure_angle_rad(width_across(strategy, obj))
-    alpha = _wall_slope_rad(obj) if strategy == "bowl_lip" else 0.0
+    alpha = bowl_wall_slope_rad(obj) if strategy == "bowl_lip" else 0.0
     worst = theta
     if alpha:
         # which side of the wall a finger is on: the TCP's z points along ±(outward radial) on a lip
