@@ -182,3 +182,34 @@ def test_gripper_constants_match_the_urdf():
     assert palm_to_tcp.translation[0] - half[0] == pytest.approx(C.TCP_TO_PALM_M)
     assert half[1] == pytest.approx(C.PALM_HALF_HEIGHT_M)
     assert PINCH_CLOSURE_BEYOND_TCP_M < pinch_contact_beyond_tcp_m(0.1) < FINGER_LENGTH_M - C.TCP_TO_PALM_M
+
+
+def test_a_bowl_the_fingers_can_span_is_wrapped_at_the_rim_before_its_lip_is_pinched():
+    obj = resolve_object(catalog_object("small_bowl", 0.45, 0.1))
+    cands = C.generate_candidates(obj)
+    rims = [c for c in cands if c.strategy == "bowl_rim"]
+    assert len(rims) == C.TOP_ROLLS * len(C.RIM_WRAP_TILTS_RAD) and cands[:len(rims)] == rims  # then the lips
+    assert {c.strategy for c in cands[len(rims):]} == {"bowl_lip"}
+    rim_z = obj.position[2] + obj.height
+    away = np.array([0.45, 0.1, 0.0]) / np.linalg.norm([0.45, 0.1])
+    for k, c in enumerate(rims):
+        assert c.mode == "basic" and not c.rejection
+        # straight down first, then leaning away from the robot by each tilt in turn
+        tilt = C.RIM_WRAP_TILTS_RAD[k // C.TOP_ROLLS]
+        assert c.rotation[:, 0] == pytest.approx(math.cos(tilt) * np.array([0, 0, -1.0]) + math.sin(tilt) * away)
+        # the closing fingertips reach the rim's radius RIM_WRAP_DEPTH_M below the rim, on the bowl's axis
+        reach = c.position + pinch_contact_beyond_tcp_m(2 * obj.radius) * c.rotation[:, 0]
+        assert reach == pytest.approx([0.45, 0.1, rim_z - C.RIM_WRAP_DEPTH_M])
+    # the large bowl's 20 cm rim is wider than the open fingers: lip pinches only, no refused wraps listed
+    assert {c.strategy for c in _cands("large_bowl")} == {"bowl_lip"}
+
+
+def test_a_stepped_box_is_pinched_on_its_tallest_reachable_part():
+    scale = resolve_object(catalog_object("scale", 0.45, 0.1))
+    dx, dy, top = C.pinched_part(scale)
+    assert (dx, dy, top) == pytest.approx((0.14, 0.11, 0.05))  # the base, not the 2 cm platform above it
+    c = C.generate_candidates(scale)[0]
+    contact = c.position + pinch_contact_beyond_tcp_m(0.11) * c.rotation[:, 0]
+    assert contact[2] == pytest.approx(0.05 - C.PINCH_DEPTH_M)
+    plain = resolve_object(custom_primitive("box", 0.45, 0.1, size=(0.12, 0.08, 0.05)))
+    assert C.pinched_part(plain) == pytest.approx((0.12, 0.08, 0.05))
