@@ -93,6 +93,11 @@ def robot_result(ns: str) -> str:
     return f"{ns}/robot/result"
 
 
+def robot_sim_truth(ns: str) -> str:
+    """SimTruth: object poses, contacts and slip, from a simulated robot only."""
+    return f"{ns}/robot/sim_truth"
+
+
 def executor_pick(ns: str) -> str:
     """Queryable: ExecuteRequest → ExecutionReport (plan, move, report)."""
     return f"{ns}/executor/pick"

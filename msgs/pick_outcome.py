@@ -27,6 +27,10 @@ class PickOutcome(msgspec.Struct, forbid_unknown_fields=True, kw_only=True, froz
     - ``object_detected`` and ``finger_positions`` (0–255) per finger A, B, C, as the Robotiq reports them;
     - ``neighbours_displaced_m``: the largest displacement of any other object (0 when the source cannot tell);
     - ``contacts``: the object's contacts at the end (empty when the source cannot tell);
+    - ``stall_check``: the fingers' stall pattern against the one predicted for the planned object ("ok", the
+      mismatch, or "" when not checked: robots/physics/stall_pattern.py);
+    - ``perception``: what perception's next frame after the hold shows at the object's old place: "gone",
+      "still_there", "no_frame" (none came in time) or "" (not checked);
     - ``reason``: why not held ("" when held), or the held summary; ``source``: which robot ran it
       (``kinematic``, ``physics``, ``real``)."""
 
@@ -42,6 +46,8 @@ class PickOutcome(msgspec.Struct, forbid_unknown_fields=True, kw_only=True, froz
     finger_positions: list[int] = []
     neighbours_displaced_m: float = 0.0
     contacts: list[PickContact] = []
+    stall_check: str = ""
+    perception: str = ""
     reason: str = ""
     plan_id: str = ""
     trajectory_id: str = ""

@@ -10,7 +10,7 @@ from msgs.ik import IKBatchRequest, IKBatchResult
 from msgs.objects import ObjectList
 from msgs.operator import Approval, PlanCommand, PlanRejection, Proposal, ProposalList, ProposalListRequest
 from msgs.pick_outcome import PickOutcome
-from msgs.robot import ExecutionResult, GripperCommand, GripperState, JointState, JointTrajectory, StopCommand
+from msgs.robot import ExecutionResult, GripperCommand, GripperState, JointState, JointTrajectory, SimTruth, StopCommand
 from msgs.status import NodeStatus
 
 # (pattern relative to the namespace, schema); "*" matches exactly one key chunk.
@@ -33,6 +33,7 @@ _TABLE: list[tuple[str, type]] = [
     ("robot/joint_states", JointState),
     ("robot/gripper_state", GripperState),
     ("robot/result", ExecutionResult),
+    ("robot/sim_truth", SimTruth),
     ("executor/pick", ExecuteRequest),
     ("executor/results", ExecutionReport),
     ("rpc/request/executor/pick", ExecuteRequest),

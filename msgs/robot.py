@@ -13,6 +13,7 @@ import msgspec
 
 from msgs.geometry import Pose
 from msgs.header import Header
+from msgs.pick_outcome import PickContact
 
 SEGMENT_NAMES = ("transit", "approach", "close", "lift", "retreat")
 """What a trajectory segment does: ``transit`` (collision-free joint-space path to the approach pose),
@@ -124,3 +125,23 @@ class ExecutionResult(msgspec.Struct, forbid_unknown_fields=True, kw_only=True, 
     segment: str = ""
     final_q: list[float] = []
     held: str = ""
+
+
+class ObjectPose(msgspec.Struct, forbid_unknown_fields=True, frozen=True):
+    """Object ``name``'s base-centre pose (position m, quaternion x y z w) in ``base_link``."""
+
+    name: str
+    pose: Pose
+
+
+class SimTruth(msgspec.Struct, forbid_unknown_fields=True, kw_only=True, frozen=True):
+    """What only a simulated robot knows, published with its states (port ``sim_truth``; a real robot has none):
+    every object's pose (``objects``), the object the gripper holds (``held``, "" when none), its ``contacts``
+    (the other body and the normal force, N; empty when the source cannot tell) and ``slip_m``, how far it moved
+    in the hand (TCP frame, metres) since the close ended (0 when nothing is held or the source cannot tell)."""
+
+    header: Header
+    objects: list[ObjectPose] = []
+    held: str = ""
+    contacts: list[PickContact] = []
+    slip_m: float = 0.0

@@ -19,7 +19,9 @@ from msgs.geometry import Pose
 from msgs.grasp import GraspPlan, GraspRequest
 from msgs.header import Header
 from msgs.objects import Obstacle
+from msgs.pick_outcome import PickOutcome
 from msgs.robot import ExecutionResult, JointTrajectory
+from planner.motion.pick_judgement import HOLD_S, PickEvidence, judge_pick, outcome_summary
 from planner.motion.pick_motion import PickMotionPlanner, pick_scene
 from robots.robot_state import InvalidRobotState, RobotState, load_home
 
@@ -104,53 +106,27 @@ def _run(arm, trajectory: JointTrajectory, max_steps: int = 1_000_000) -> Execut
     return result if result is not None else arm.stop(why="did not end")
 
 
-PHYSICS_HOLD_S = 2.0
-"""Seconds the physics pick holds the object up after the trajectory, before it is judged held."""
-HELD_MIN_LIFT_M = 0.05
-"""A held object rose at least this much (metres; the pick lifts 0.10 m)."""
-HELD_MAX_SLIP_M = 0.02
-"""...and moved at most this much in the hand from the close to the end of the hold (metres)."""
-
-
 def execute_with_physics(trajectory: JointTrajectory, state: RobotState, objects: dict[str, Pose], target: str,
-                         physics: dict | None = None, hold_s: float = PHYSICS_HOLD_S,
-                         lift_m: float = 0.10) -> tuple[ExecutionResult, dict]:
+                         physics: dict | None = None, hold_s: float = HOLD_S,
+                         lift_m: float = 0.10) -> tuple[ExecutionResult, PickOutcome]:
     """Run ``trajectory`` on the MuJoCo robot (robots/physics/physics_arm.PhysicsArm) among ``objects`` (per-object
-    ``physics`` overrides: name → ObjectPhysics), hold ``hold_s`` seconds, and judge the grasp: held = the robot
-    reports the object detected and held **and** it rose ≥ ``HELD_MIN_LIFT_M`` **and** slipped ≤ ``HELD_MAX_SLIP_M``
-    in the hand. Returns the arm's result and the outcome fields (held, lift_height_m, slip_m, object_detected per
-    finger A B C, finger_positions, neighbours_displaced_m, reason when not held)."""
-    import numpy as np
-
+    ``physics`` overrides: name → ObjectPhysics), hold ``hold_s`` seconds, and judge the grasp
+    (planner.motion.pick_judgement.judge_pick, the executor node's rule). Returns the arm's result and the
+    ``PickOutcome``."""
     from robots.physics.physics_arm import PhysicsArm
+    from robots.world_truth import sim_truth
 
     arm = PhysicsArm(state=state, objects=objects, physics=physics or {})
-    before = {name: np.asarray(pose.position, dtype=float) for name, pose in arm.objects.items()}
+    before = dict(arm.objects)
     result = _run(arm, trajectory)
     steps = int(round(hold_s / trajectory.sample_period_s))
     for _ in range(steps if result.success else 0):
         arm.step(trajectory.sample_period_s)
-    after = {name: np.asarray(pose.position, dtype=float) for name, pose in arm.objects.items()}
-    grip = arm.gripper_state()
-    lift = float(after[target][2] - before[target][2]) if target in after else 0.0
-    slip = arm.slip_m()
-    moved = [float(np.linalg.norm(after[n][:2] - before[n][:2])) for n in before if n != target and n in after]
-    held = bool(result.success and grip.held == target and lift >= HELD_MIN_LIFT_M and slip <= HELD_MAX_SLIP_M)
-    reason = ""
-    if not held:
-        if not result.success:
-            reason = f"{result.reason}: {result.detail}"
-        elif not any(grip.object_detected):
-            reason = "no finger detected the object (the fingers closed fully)"
-        elif grip.held != target:
-            reason = f"dropped: the object is no longer in the hand after the lift and the {hold_s:g} s hold"
-        elif lift < HELD_MIN_LIFT_M:
-            reason = f"not lifted: it rose {lift * 1e3:.0f} mm of the {lift_m * 1e3:.0f} mm lift"
-        else:
-            reason = f"slipped {slip * 1e3:.0f} mm in the hand during the lift and hold"
-    return result, {"held": held, "lift_height_m": lift, "slip_m": slip, "hold_s": hold_s,
-                    "object_detected": list(grip.object_detected), "finger_positions": list(grip.finger_positions),
-                    "neighbours_displaced_m": max(moved, default=0.0), "reason": reason, "source": "physics"}
+    truth = sim_truth(arm)
+    return result, judge_pick(PickEvidence(target=target, result=result, gripper=arm.gripper_state(), before=before,
+                                      after={o.name: o.pose for o in truth.objects}, slip_m=truth.slip_m,
+                                      contacts=truth.contacts, hold_s=hold_s, lift_m=lift_m, source="physics"),
+                              header=Header(sender=SENDER), trajectory_id=trajectory.id)
 
 
 def run_local_pick(request: GraspRequest, checker=None, planner: PickMotionPlanner | None = None,
@@ -193,12 +169,13 @@ def run_local_pick(request: GraspRequest, checker=None, planner: PickMotionPlann
     t = time.perf_counter()
     if physics is not None:
         target = plan.object or obj.label
-        result, judged = execute_with_physics(reply.trajectory, state, objects, target, physics)
+        result, outcome = execute_with_physics(reply.trajectory, state, objects, target, physics)
         timing["execute"] = (time.perf_counter() - t) * 1e3
-        reason = "ok" if judged["held"] else ("not_held" if result.success else result.reason)
-        detail = (f"held {target}: lifted {judged['lift_height_m'] * 1e3:.0f} mm, slipped "
-                  f"{judged['slip_m'] * 1e3:.1f} mm in {judged['hold_s']:g} s" if judged["held"] else judged["reason"])
-        return done(success=judged["held"], reason=reason, detail=f"{detail}; {reply.detail}",
+        reason = "ok" if outcome.held else ("not_held" if result.success else result.reason)
+        detail = outcome_summary(outcome) if outcome.held else outcome.reason
+        judged = {k: v for k, v in msgspec.to_builtins(outcome).items()
+                  if k not in ("header", "object", "plan_id", "trajectory_id", "stall_check", "perception")}
+        return done(success=outcome.held, reason=reason, detail=f"{detail}; {reply.detail}",
                     trajectory=reply.trajectory, result=result, physics=judged)
     result, held_pose = execute_locally(reply.trajectory, state, objects)
     timing["execute"] = (time.perf_counter() - t) * 1e3
