@@ -52,3 +52,11 @@ class PickOutcome(msgspec.Struct, forbid_unknown_fields=True, kw_only=True, froz
     plan_id: str = ""
     trajectory_id: str = ""
     source: str = ""
+
+    def summary(self) -> str:
+        """One line for people: "held small_can: lifted 100 mm, slipped 0.4 mm in 2 s" or "small_can not held:
+        <reason>"."""
+        if not self.held:
+            return f"{self.object} not held: {self.reason}"
+        return (f"held {self.object}: lifted {self.lift_height_m * 1e3:.0f} mm, slipped {self.slip_m * 1e3:.1f} mm in "
+                f"{self.hold_s:g} s")

@@ -13,8 +13,17 @@ check`` re-plans each recorded motion and compares the trajectories.
 Reasons (``msgs.execution.EXECUTE_REASONS``): ``not_approved``; ``robot_unavailable`` when no joint states came
 for ``state_timeout_s`` (before: none to plan from within ``robot_wait_s``; during: the robot went away) or no
 result came within the trajectory's duration + ``result_margin_s``; the motion planner's (``no_path`` …) and the
-robot's (``stopped`` …); ``not_held`` when the trajectory ran but the gripper closed on nothing. One request at a
+robot's (``stopped`` …); ``not_held`` when the trajectory ran but the pick was judged not held. One request at a
 time: a second waits for the first.
+
+Grasp validation (issue 12, docs/execution.md): after the robot's result is a success, the executor holds ``hold_s``
+seconds watching the gripper, then judges the pick (planner.motion.pick_judgement.judge_pick, the same rule as
+``glovebox pick --local --physics``): the gripper reports the object detected, on the fingers and at the positions
+the stall pattern predicted for the planned object (``stall_check``, robots/physics/stall_pattern.py; sources that
+report fingers only), the object is in the hand, rose with it and did not slip (from the robot's ``SimTruth``,
+port ``sim_truth``, when the robot is a simulator; else the plan's pose before and the gripper's ``held_pose``
+after), and perception's next frame after the hold (port ``objects``, within ``perception_wait_s``) shows no
+object at its old place. Every pick whose trajectory was sent gets a ``PickOutcome`` on port ``outcomes``.
 
 Parameters: ``ExecutorParams``.
 """
@@ -30,7 +39,8 @@ import msgspec
 from msgs.codec import encode
 from msgs.execution import ExecuteRequest, ExecutionReport
 from msgs.header import Header
-from msgs.robot import ExecutionResult, GripperState, JointState
+from msgs.objects import ObjectList
+from msgs.robot import ExecutionResult, GripperState, JointState, SimTruth
 from nodes.runtime.node import Node, exit_process, run_node
 from nodes.runtime.params import NodeParams
 
@@ -47,6 +57,13 @@ class ExecutorParams(NodeParams):
     """Seconds to wait for a fresh joint state to plan from before answering ``robot_unavailable``."""
     result_margin_s: Annotated[float, msgspec.Meta(ge=0)] = 3.0
     """Seconds beyond the trajectory's duration to wait for the robot's result."""
+    hold_s: Annotated[float, msgspec.Meta(ge=0)] = 2.0
+    """Seconds to hold the object up after a successful trajectory before judging the pick (the issue's 2 s)."""
+    perception_wait_s: Annotated[float, msgspec.Meta(ge=0)] = 2.0
+    """Seconds after the hold to wait for perception's next frame (then its verdict is ``no_frame``)."""
+    stall_check: bool = True
+    """Compare the fingers' stall pattern at the end of the close with the one predicted for the planned object
+    (robots/physics/stall_pattern.py; catalog objects, sources that report fingers)."""
 
 
 PARAMS = ExecutorParams
@@ -66,8 +83,11 @@ class RobotView:
         self.joint: JointState | None = None
         self.joint_at = 0.0
         self.gripper: GripperState | None = None
+        self.truth: SimTruth | None = None
         self.results: dict[str, ExecutionResult] = {}
         self.awaited: set[str] = set()
+        self.watched: tuple[str, float] | None = None  # (trajectory id, end of its close segment in s)
+        self.at_close: GripperState | None = None  # the gripper's last state up to the end of the close
 
     def on_joint(self, state: JointState) -> None:
         with self.lock:
@@ -77,6 +97,20 @@ class RobotView:
     def on_gripper(self, state: GripperState) -> None:
         with self.lock:
             self.gripper = state
+            j, w = self.joint, self.watched
+            if w is not None and j is not None and j.trajectory_id == w[0] and j.t <= w[1] + 1e-6:
+                self.at_close = state
+
+    def on_truth(self, truth: SimTruth) -> None:
+        with self.lock:
+            self.truth = truth
+
+    def watch_close(self, trajectory) -> None:
+        """Keep the gripper's state at the end of ``trajectory``'s close segment (for the stall-pattern check)."""
+        close = next((s for s in trajectory.segments if s.name == "close"), None)
+        with self.lock:
+            self.at_close = None
+            self.watched = (trajectory.id, trajectory.points[close.end].t) if close else None
 
     def on_result(self, result: ExecutionResult) -> None:
         with self.lock:
@@ -115,9 +149,40 @@ class RobotView:
             return self.results.pop(trajectory_id), ""
 
 
+class PerceptionView:
+    """Perception's latest object list and when it came (monotonic s)."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Condition()
+        self.objects: ObjectList | None = None
+        self.at = 0.0
+
+    def on_objects(self, objects: ObjectList) -> None:
+        with self.lock:
+            self.objects, self.at = objects, time.monotonic()
+            self.lock.notify_all()
+
+    def next_after(self, since: float, wait_s: float) -> ObjectList | None:
+        """The first list that came after ``since`` (monotonic s), waiting up to ``wait_s``; None if none came."""
+        deadline = time.monotonic() + wait_s
+        with self.lock:
+            while self.at <= since:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return None
+                self.lock.wait(min(left, 0.05))
+            return self.objects
+
+
 def main_loop(node: Node, params: ExecutorParams) -> None:
     from msgs import keys
     from nodes.approval.gate import open_gate
+    from planner.motion.pick_judgement import (
+        PickEvidence,
+        judge_pick,
+        perception_verdict,
+        stall_check_text,
+    )
     from planner.motion.pick_motion import PickMotionPlanner
     from planner.motion.pick_run import motion_request, plan_motion
     from robots.robot_state import InvalidRobotState, RobotState
@@ -126,7 +191,9 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
     gate = open_gate(params.approval, node)
     planner = PickMotionPlanner()
     view = RobotView()
+    seen_objects = PerceptionView() if cfg.has_input("objects") else None
     trajectory_key, results_key = cfg.output_key("trajectory"), cfg.output_key("results")
+    outcomes_key = cfg.output_key("outcomes") if cfg.outputs.get("outcomes") else ""
     motion_key = cfg.output_key("motion")
     motion_request_key, motion_reply_key = keys.rpc_request(node.ns, motion_key), keys.rpc_reply(node.ns, motion_key)
 
@@ -170,8 +237,11 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
         duration_s = trajectory.points[-1].t
         with view.lock:
             view.awaited.add(trajectory.id)
+        view.watch_close(trajectory)
+        before = _poses_before(view, plan)
         t = time.monotonic()
         node.publish(trajectory_key, trajectory)
+        expected = _predict_stall(node, plan, gripper) if params.stall_check else None
         result, why = view.wait_result(trajectory.id, t + duration_s + params.result_margin_s,
                                        params.state_timeout_s)
         timing["execute"] = (time.monotonic() - t) * 1e3
@@ -179,13 +249,49 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
         if result is None:
             with view.lock:
                 view.awaited.discard(trajectory.id)
+            outcome_of(plan, trajectory, ExecutionResult(header=node.header(), trajectory_id=trajectory.id,
+                                                         success=False, reason="robot_unavailable", detail=why),
+                       before, expected, hold_s=0.0)
             return report(False, "robot_unavailable", why, **sent)
         if not result.success:
+            outcome_of(plan, trajectory, result, before, expected, hold_s=0.0)
             return report(False, result.reason, result.detail, result=result, **sent)
-        if result.held != plan.object:
-            return report(False, "not_held", f"the trajectory ran but the gripper holds {result.held or 'nothing'}",
-                          result=result, **sent)
-        return report(True, "ok", f"picked {result.held}; {motion.detail}", result=result, **sent)
+        t = time.monotonic()
+        node.stopping.wait(params.hold_s)  # the object held up; a stopping node judges what it has
+        outcome = outcome_of(plan, trajectory, result, before, expected, hold_s=params.hold_s)
+        timing["hold"] = (time.monotonic() - t) * 1e3
+        if not outcome.held:
+            return report(False, "not_held", outcome.reason, result=result, **sent)
+        return report(True, "ok", f"{outcome.summary()}; {motion.detail}", result=result, **sent)
+
+    def outcome_of(plan, trajectory, result: ExecutionResult, before: dict, expected, hold_s: float):
+        """Judge the pick from what the robot and perception report now, publish its PickOutcome, return it."""
+        with view.lock:
+            gripper, truth, at_close = view.gripper, view.truth, view.at_close
+            view.watched = None
+        target = plan.object
+        if truth is not None:
+            after = {o.name: o.pose for o in truth.objects}
+            slip, contacts = (truth.slip_m, truth.contacts) if truth.held == target else (0.0, [])
+        else:
+            after = {target: gripper.held_pose} if gripper is not None and gripper.held_pose is not None else {}
+            slip, contacts = 0.0, []
+        verdict = ""
+        if seen_objects is not None and result.success and plan.detected is not None:
+            frame = seen_objects.next_after(time.monotonic(), params.perception_wait_s)
+            verdict = perception_verdict(frame.objects if frame is not None else None,
+                                         (plan.detected.position[0], plan.detected.position[1]))
+        outcome = judge_pick(PickEvidence(target=target, result=result, gripper=gripper, before=before, after=after,
+                                          slip_m=slip, contacts=contacts,
+                                          stall_check=stall_check_text(expected, at_close) if result.success else "",
+                                          perception=verdict, hold_s=hold_s, source=_source_of(truth, gripper)),
+                             header=node.header(parent=trajectory.id), plan_id=plan.header.id,
+                             trajectory_id=trajectory.id)
+        if outcomes_key:
+            node.publish(outcomes_key, outcome)
+        node.count("held" if outcome.held else "not_held_judged")
+        node.log.info("%s", outcome.summary())
+        return outcome
 
     def publish_report(request: ExecuteRequest, reply: ExecutionReport) -> None:
         node.publish(results_key, reply)
@@ -193,10 +299,50 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
     node.subscribe(cfg.input_key("joint_states"), JointState, view.on_joint, latest_only=True)
     node.subscribe(cfg.input_key("gripper_state"), GripperState, view.on_gripper, latest_only=True)
     node.subscribe(cfg.input_key("result"), ExecutionResult, view.on_result)
+    if cfg.has_input("sim_truth"):
+        node.subscribe(cfg.input_key("sim_truth"), SimTruth, view.on_truth, latest_only=True)
+    if seen_objects is not None:
+        node.subscribe(cfg.input_key("objects"), ObjectList, seen_objects.on_objects, latest_only=True)
     node.serve(cfg.serve_key("pick"), ExecuteRequest, handle, error_report, publish_report)
     node.log.info("approval %s", params.approval)
     node.ready()
     node.wait()
+
+
+def _poses_before(view: RobotView, plan) -> dict:
+    """The objects' poses before the pick: the robot's SimTruth when it gives one, else the plan's pose of the
+    target (perception's base centre)."""
+    from msgs.geometry import Pose
+
+    with view.lock:
+        truth = view.truth
+    if truth is not None:
+        return {o.name: o.pose for o in truth.objects}
+    if plan.detected is None:
+        return {}
+    return {plan.object: Pose(tuple(float(v) for v in plan.detected.position), (0.0, 0.0, 0.0, 1.0))}
+
+
+def _predict_stall(node: Node, plan, gripper: GripperState | None):
+    """The stall pattern predicted for ``plan`` (None when the source reports no fingers or the object is not in
+    the catalog: nothing to check)."""
+    if gripper is None or not gripper.object_detected:
+        return None
+    from msgs.errors import GloveboxError
+    from robots.physics.stall_pattern import expected_for_plan
+
+    try:
+        return expected_for_plan(plan)
+    except GloveboxError as exc:
+        node.log.info("no stall-pattern check for %s: %s", plan.object, exc)
+        return None
+
+
+def _source_of(truth: SimTruth | None, gripper: GripperState | None) -> str:
+    """Which kind of robot ran the pick, from what it reports: fingers and truth (physics), truth (kinematic)."""
+    if truth is None:
+        return "real"
+    return "physics" if gripper is not None and gripper.object_detected else "kinematic"
 
 
 def main(argv: list[str] | None = None) -> int:

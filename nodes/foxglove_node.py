@@ -41,7 +41,7 @@ class FoxgloveParams(NodeParams):
 
 PARAMS = FoxgloveParams
 
-PORTS = ("depth", "points", "objects", "plans", "joint_states", "trajectory")
+PORTS = ("depth", "points", "objects", "plans", "joint_states", "trajectory", "outcomes")
 
 
 class FoxgloveServerWriter:

@@ -2,12 +2,18 @@
 ``trajectory``), a ``GripperCommand`` (``gripper``) and a ``StopCommand`` (``stop``), and gives ``JointState``
 (``joint_states``) and ``GripperState`` (``gripper_state``) every tick at ``rate_hz`` (≥ 50 Hz, moving or not) and
 one ``ExecutionResult`` per trajectory (``result``): its refusal at once, ``stopped`` on a stop, or how it ended.
+A simulated source also gives, with port ``sim_truth`` mapped, a ``SimTruth`` every tick (every object's pose, the
+held object's contacts and slip: robots/world_truth.py), what a real robot cannot tell.
 
 The robot is a source (``robots.robot_source``, parameter ``source``): ``kinematic`` is the simulated arm of
 ``robots/simulated_arm.py``, which carries the object it closed on (the world's objects come from the scene file
 the simulated camera renders, parameter ``scene``). A stop is handled on its own port's thread, so it halts the arm
 between two ticks and the joint state after it shows the arm holding. While a trajectory runs the node counts one
 ``pending`` item, so ``glovebox launch --frames N`` does not end the run mid-motion.
+
+Real-time factor: the node measures, per trajectory, the simulated seconds its source advanced per wall second
+spent stepping it (``rtf``: > 1 is headroom, < 1 the source cannot keep real time) and per wall second elapsed
+(``kept``: 1.0 when the motion ran in real time), and logs both with the trajectory's end.
 
 Parameters: ``RobotParams``.
 """
@@ -43,6 +49,36 @@ class RobotParams(NodeParams):
 PARAMS = RobotParams
 
 
+class RealTimeFactor:
+    """Per trajectory: simulated seconds advanced (``sim_s``), wall seconds spent stepping (``step_s``) and elapsed
+    since it started (``wall_s``). ``rtf`` = sim_s / step_s (how much faster than real time the source can run),
+    ``kept`` = sim_s / wall_s (1.0: the motion ran in real time)."""
+
+    def __init__(self) -> None:
+        self.start()
+
+    def start(self) -> None:
+        self.sim_s = self.step_s = 0.0
+        self.started = time.monotonic()
+
+    def add(self, sim_s: float, step_s: float) -> None:
+        self.sim_s += sim_s
+        self.step_s += step_s
+
+    @property
+    def rtf(self) -> float:
+        return self.sim_s / self.step_s if self.step_s > 0 else 0.0
+
+    @property
+    def kept(self) -> float:
+        wall = time.monotonic() - self.started
+        return self.sim_s / wall if wall > 0 else 0.0
+
+    def text(self) -> str:
+        return (f"real-time factor {self.rtf:.2f} ({self.sim_s:.2f} s simulated in {self.step_s:.2f} s of stepping), "
+                f"kept {self.kept:.2f} of real time")
+
+
 def scene_objects(scene_path: str, relative_to=None) -> dict:
     """The scene's objects by name as base-centre poses (x, y on the floor, yaw about z); a relative
     ``scene_path`` is taken from ``relative_to`` (the pipeline file's folder)."""
@@ -64,18 +100,23 @@ def scene_objects(scene_path: str, relative_to=None) -> dict:
 
 def main_loop(node: Node, params: RobotParams) -> None:
     from robots.robot_source import open_robot_source
+    from robots.world_truth import has_truth, sim_truth
 
     cfg = node.cfg
     source = open_robot_source(params.source, scene_objects(params.scene, cfg.pipeline_dir))
     joint_key, gripper_key = cfg.output_key("joint_states"), cfg.output_key("gripper_state")
     result_key = cfg.output_key("result")
+    truth_key = cfg.output_key("sim_truth") if cfg.outputs.get("sim_truth") and has_truth(source) else ""
     lock = threading.Lock()
     running = {"busy": False}
+    clock = RealTimeFactor()
 
     def publish_states() -> None:
         now = time.time_ns()
         node.publish(joint_key, node.stamp(source.joint_state(now)))
         node.publish(gripper_key, node.stamp(source.gripper_state(now)))
+        if truth_key:
+            node.publish(truth_key, node.stamp(sim_truth(source)))
 
     def finished(result: ExecutionResult | None) -> None:
         """Publish a trajectory's end (called with the lock held)."""
@@ -84,6 +125,8 @@ def main_loop(node: Node, params: RobotParams) -> None:
         node.publish(result_key, node.stamp(result))
         node.count("succeeded" if result.success else f"ended_{result.reason}")
         node.log.info("trajectory %s: %s %s", result.trajectory_id, result.reason, result.detail)
+        if running["busy"]:
+            node.log.info("trajectory %s: %s", result.trajectory_id, clock.text())
         if running["busy"] and not source.busy:
             running["busy"] = False
             node.count("pending", -1)
@@ -98,6 +141,7 @@ def main_loop(node: Node, params: RobotParams) -> None:
                 node.publish(result_key, node.stamp(refusal))
                 return
             running["busy"] = True
+            clock.start()
             node.count("pending")
             node.log.info("executing trajectory %s (%d points, %.2f s) for %s", trajectory.id,
                           len(trajectory.points), trajectory.points[-1].t, trajectory.object or "-")
@@ -126,7 +170,11 @@ def main_loop(node: Node, params: RobotParams) -> None:
     while not node.stopping.is_set():
         now = time.monotonic()
         with lock:
-            finished(source.step(min(now - last, MAX_STEP_S), time.time_ns()))
+            dt = min(now - last, MAX_STEP_S)
+            stepped = time.perf_counter()
+            ended = source.step(dt, time.time_ns())
+            clock.add(dt, time.perf_counter() - stepped)
+            finished(ended)
             publish_states()
         last = now
         tick += 1

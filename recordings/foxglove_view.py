@@ -25,6 +25,9 @@ through ``McapRecordWriter.add_channel`` / ``write_to_channel``. Channels (topic
 - ``<ns>/view/trajectories`` — ``foxglove.SceneUpdate``: each trajectory sent to the robot as the line its
   TCP follows (forward kinematics of every point), coloured per segment (transit grey, approach blue,
   close/lift/retreat green).
+- ``<ns>/view/outcomes`` — ``foxglove.Log``: each pick's outcome (``PickOutcome``, issue 12) as one line, INFO
+  when held ("held small_can: lifted 100 mm, slipped 0.4 mm in 2 s"), WARNING with the reason when not; the
+  Log panel lists them.
 
 The same code draws a recording (``nodes.recorder_node``) and the live Foxglove server
 (``nodes.foxglove_node``): ``writer`` is anything with ``add_channel`` and ``write_to_channel``. Live,
@@ -46,6 +49,7 @@ from foxglove_schemas_protobuf.CylinderPrimitive_pb2 import CylinderPrimitive
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
+from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
 from foxglove_schemas_protobuf.Point3_pb2 import Point3
 from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud as FoxPointCloud
@@ -65,6 +69,7 @@ from msgs.errors import GloveboxError
 from msgs.geometry import Pose
 from msgs.grasp import GraspPlan
 from msgs.objects import ObjectList
+from msgs.pick_outcome import PickOutcome
 from msgs.registry import schema_for_key
 from msgs.robot import JointState, JointTrajectory
 from robots.geometry import backproject, quaternion_from_rotation, quaternion_from_yaw, rotation_from_quaternion
@@ -85,7 +90,7 @@ ARM_LINKS = ("link_s", "link_l", "link_e", "link_u", "link_r", "link_b", "link_t
 
 
 VIEW_MESSAGES = {"cloud": FoxPointCloud, "objects": SceneUpdate, "grasps": SceneUpdate, "tf": FrameTransforms,
-                 "trajectories": SceneUpdate}
+                 "trajectories": SceneUpdate, "outcomes": Log}
 """The Foxglove message type of each view channel."""
 
 
@@ -219,6 +224,12 @@ def trajectory_update(trajectory: JointTrajectory, log_time_ns: int) -> SceneUpd
     return SceneUpdate(entities=[entity])
 
 
+def outcome_log(outcome: PickOutcome, log_time_ns: int) -> Log:
+    """A pick's outcome as one Log line (PickOutcome.summary): INFO held, WARNING not."""
+    return Log(timestamp=_stamp(log_time_ns), level=Log.INFO if outcome.held else Log.WARNING,
+               message=outcome.summary(), name=f"pick/{outcome.source or 'robot'}")
+
+
 def camera_transform(camera_id: str, pose: Pose, log_time_ns: int) -> FrameTransform:
     x, y, z, w = (float(v) for v in pose.orientation)
     p = pose.position
@@ -291,6 +302,8 @@ class FoxgloveView:
                     self._plan(decode(payload, GraspPlan), log_time_ns)
                 elif kind is JointState:
                     self._arm(decode(payload, JointState), log_time_ns)
+                elif kind is PickOutcome:
+                    self._emit("outcomes", outcome_log(decode(payload, PickOutcome), log_time_ns), log_time_ns)
                 elif kind is JointTrajectory:
                     self._emit("trajectories", trajectory_update(decode(payload, JointTrajectory), log_time_ns),
                                log_time_ns)

@@ -104,14 +104,6 @@ def judge_pick(e: PickEvidence, header: Header | None = None, plan_id: str = "",
                        trajectory_id=trajectory_id, source=e.source)
 
 
-def outcome_summary(outcome: PickOutcome) -> str:
-    """One line for people: "held small_can: lifted 100 mm, slipped 0.4 mm in 2 s" or "not held: <reason>"."""
-    if not outcome.held:
-        return f"{outcome.object} not held: {outcome.reason}"
-    return (f"held {outcome.object}: lifted {outcome.lift_height_m * 1e3:.0f} mm, slipped {outcome.slip_m * 1e3:.1f} "
-            f"mm in {outcome.hold_s:g} s")
-
-
 def perception_verdict(objects: list[DetectedObject] | None, old_xy: tuple[float, float]) -> str:
     """What perception's frame ``objects`` (None: no frame came) shows at ``old_xy`` (base-centre x, y, metres):
     "still_there" when an object's base centre is within ``OLD_PLACE_M`` of it, else "gone"; "no_frame" for None."""
@@ -119,3 +111,18 @@ def perception_verdict(objects: list[DetectedObject] | None, old_xy: tuple[float
         return "no_frame"
     near = [o for o in objects if float(np.hypot(o.position[0] - old_xy[0], o.position[1] - old_xy[1])) <= OLD_PLACE_M]
     return "still_there" if near else "gone"
+
+
+def stall_check_text(expected, gripper: GripperState | None) -> str:
+    """The stall-pattern check of the fingers' report ``gripper`` (at the end of the close) against ``expected``
+    (robots.physics.stall_pattern.StallPattern, predicted for the planned object): "ok", the mismatch, or ""
+    when there is nothing to check (no prediction, or a source that reports no fingers)."""
+    if expected is None or gripper is None or not gripper.object_detected:
+        return ""
+    from robots.physics.robotiq_hand import FINGERS
+    from robots.physics.stall_pattern import FingerStall, check_stall_pattern
+
+    observed = [FingerStall(finger=f, object_detected=bool(d), position=int(p))
+                for f, d, p in zip(FINGERS, gripper.object_detected, gripper.finger_positions, strict=False)]
+    check = check_stall_pattern(expected, observed)
+    return "ok" if check.ok else check.detail

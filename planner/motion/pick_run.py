@@ -21,7 +21,7 @@ from msgs.header import Header
 from msgs.objects import Obstacle
 from msgs.pick_outcome import PickOutcome
 from msgs.robot import ExecutionResult, JointTrajectory
-from planner.motion.pick_judgement import HOLD_S, PickEvidence, judge_pick, outcome_summary
+from planner.motion.pick_judgement import HOLD_S, PickEvidence, judge_pick
 from planner.motion.pick_motion import PickMotionPlanner, pick_scene
 from robots.robot_state import InvalidRobotState, RobotState, load_home
 
@@ -172,7 +172,7 @@ def run_local_pick(request: GraspRequest, checker=None, planner: PickMotionPlann
         result, outcome = execute_with_physics(reply.trajectory, state, objects, target, physics)
         timing["execute"] = (time.perf_counter() - t) * 1e3
         reason = "ok" if outcome.held else ("not_held" if result.success else result.reason)
-        detail = outcome_summary(outcome) if outcome.held else outcome.reason
+        detail = outcome.summary() if outcome.held else outcome.reason
         judged = {k: v for k, v in msgspec.to_builtins(outcome).items()
                   if k not in ("header", "object", "plan_id", "trajectory_id", "stall_check", "perception")}
         return done(success=outcome.held, reason=reason, detail=f"{detail}; {reply.detail}",
