@@ -44,6 +44,9 @@ class RobotParams(NodeParams):
     """Joint and gripper states per second (Hz), on an absolute schedule; the clock of the motion."""
     scene: str = ""
     """Scene TOML whose objects the simulated arm can pick ("" = perception's default scene, as the camera)."""
+    physics: dict[str, dict[str, float]] = {}
+    """Source physics: per-object overrides of the catalog's values, {name = {mass_kg = KG, friction = MU}} (for
+    experiments and tests that must see a grasp fail): ``--set 'robot.physics={small_can={friction=0.02}}'``."""
 
 
 PARAMS = RobotParams
@@ -103,7 +106,7 @@ def main_loop(node: Node, params: RobotParams) -> None:
     from robots.world_truth import has_truth, sim_truth
 
     cfg = node.cfg
-    source = open_robot_source(params.source, scene_objects(params.scene, cfg.pipeline_dir))
+    source = open_robot_source(params.source, scene_objects(params.scene, cfg.pipeline_dir), physics=params.physics)
     joint_key, gripper_key = cfg.output_key("joint_states"), cfg.output_key("gripper_state")
     result_key = cfg.output_key("result")
     truth_key = cfg.output_key("sim_truth") if cfg.outputs.get("sim_truth") and has_truth(source) else ""
