@@ -245,6 +245,18 @@ def draw_scene(scene: SceneFrame, out: str | Path, glovebox=None) -> Path:
             for ax, b in ((top, 1), (side, 2)):
                 ax.plot(seg[:, 0], seg[:, b], color=TRANSIT_PURPLE if name == "transit" else PICK_GREEN,
                         lw=2.0, ls="--" if name == "transit" else "-", zorder=6)
+    for outcome in scene.outcomes:  # each pick's verdict where its TCP path ends (the object carried up there)
+        path = next((q for q in paths if q.trajectory_id == outcome.trajectory_id), None)
+        if path is None or not len(path.points):
+            continue
+        end = path.points[-1]
+        mark = f"✓ held ({outcome.lift_height_m * 1e3:.0f} mm up)" if outcome.held else "✗ not held"
+        colour = PICK_GREEN if outcome.held else FAILED_RED
+        for ax, b in ((top, 1), (side, 2)):
+            ax.plot([end[0]], [end[b]], ls="", marker="o", ms=9, mfc=colour, mec="white", mew=1.5, zorder=10)
+            ax.annotate(f"{outcome.object}: {mark}", (end[0], end[b]), xytext=(8, 8), textcoords="offset points",
+                        fontsize=9.5, color=colour, zorder=10,
+                        bbox={"boxstyle": "round,pad=0.25", "fc": "white", "ec": colour, "lw": 1.2, "alpha": 0.9})
     for _, plan in drawn:
         for pose, colour, ring in ((plan.approach, APPROACH_BLUE, 15), (plan.eef, GRASP_RED, 10)):
             tail, tip = pose_arrow(pose.position, pose.orientation)
@@ -270,6 +282,9 @@ def draw_scene(scene: SceneFrame, out: str | Path, glovebox=None) -> Path:
     if paths:
         handles += [Line2D([], [], color=TRANSIT_PURPLE, lw=2, ls="--", label="TCP transit path (recorded)"),
                     Line2D([], [], color=PICK_GREEN, lw=2, label="TCP approach, lift, retreat")]
+    if scene.outcomes:
+        handles.append(Line2D([], [], ls="", marker="o", ms=9, mfc=PICK_GREEN, mec="white",
+                              label="pick outcome (PickOutcome), at the path's end"))
     if scene.objects.objects:
         handles.append(Patch(fc=OBJECT_FILL, ec="#2b2f3a", alpha=0.7, label="identified object (primitive)"))
     if any(not p.success for p in scene.plans.values()):
@@ -281,6 +296,7 @@ def draw_scene(scene: SceneFrame, out: str | Path, glovebox=None) -> Path:
     lines = [_plan_line(o.label, scene.plans.get(i)) for i, o in enumerate(scene.objects.objects)]
     if not lines:
         lines = [f"no objects in this frame{': ' + scene.objects.reason if scene.objects.reason else ''}"]
+    lines += [f"pick {o.summary()}" for o in scene.outcomes]
     # at most two lines per object and six in all: the full reasons are in `glovebox plot`'s output
     blocks = [textwrap.wrap(line, 104, subsequent_indent="    ", max_lines=2, placeholder=" …") for line in lines]
     if sum(len(b) for b in blocks) > 6:

@@ -15,6 +15,8 @@ robot base frame ``base_link`` (metres).
 - Every trajectory the recording sent to the robot (``robot/trajectory``) becomes its TCP path (forward
   kinematics of each point, ``recordings.foxglove_view.tcp_path``) with its segments (``TcpPath``), whatever the
   frame: the motion the robot was asked for in the run.
+- Every pick's outcome (``pick/outcome``, ``PickOutcome``: held or not, why) is kept in ``outcomes``, whatever
+  the frame: the picture annotates each at the end of its trajectory's TCP path.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from msgs.errors import DecodeError, GloveboxError
 from msgs.grasp import GraspPlan
 from msgs.header import Header
 from msgs.objects import DetectedObject, ObjectList
+from msgs.pick_outcome import PickOutcome
 from msgs.robot import JointTrajectory
 from recordings.mcap_reader import has_summary, read_messages, read_namespace, recording_info
 from robots.geometry import rotation_from_quaternion
@@ -82,6 +85,7 @@ class SceneFrame:
     camera_id: str = ""
     source: str = "perception/objects"
     paths: list[TcpPath] = field(default_factory=list)
+    outcomes: list[PickOutcome] = field(default_factory=list)
 
 
 def _plan_name(plan: GraspPlan) -> str:
@@ -128,12 +132,15 @@ def load_scene(path: str | Path, frame: int | None = None) -> SceneFrame:
     lists: list[tuple[int, ObjectList]] = []
     plans: dict[tuple, tuple[int, GraspPlan]] = {}
     keys = [f"{prefix}perception/objects", f"{prefix}planner/plans", f"{prefix}rpc/reply/planner/grasp",
-            f"{prefix}robot/trajectory"]
+            f"{prefix}robot/trajectory", f"{prefix}pick/outcome"]
     paths: list[TcpPath] = []
+    outcomes: list[PickOutcome] = []
     for m in read_messages(p, keys=keys):
         try:
             if m.key.endswith("/robot/trajectory") and m.schema_name == "JointTrajectory":
                 paths.append(_tcp_path(decode(m.payload, JointTrajectory)))
+            elif m.key.endswith("/pick/outcome") and m.schema_name == "PickOutcome":
+                outcomes.append(decode(m.payload, PickOutcome))
             elif m.key.endswith("/perception/objects") and m.schema_name == "ObjectList":
                 lists.append((m.log_time_ns, decode(m.payload, ObjectList)))
             elif m.schema_name == "GraspPlan" and (m.key.endswith("/planner/plans")
@@ -172,7 +179,7 @@ def load_scene(path: str | Path, frame: int | None = None) -> SceneFrame:
     start_ns = recording_info(p).start_ns or at_ns
     scene = SceneFrame(path=str(p), frame=index, frames=len(lists), time_s=(at_ns - start_ns) / 1e9,
                        objects=objects, plans=_match_plans(objects.objects, plan_list, at_ns), source=source,
-                       paths=paths)
+                       paths=paths, outcomes=outcomes)
     _attach_cloud(scene, p, prefix, objects.header.parent, at_ns)
     return scene
 

@@ -2,7 +2,8 @@
 
 Top view and side view of the glovebox with the depth cloud, each identified object as its primitive,
 each grasp plan's approach (blue) and grasp (red) arrows and the arm at the grasp; an object without a
-grasp is outlined in red with the reason (thesis figures 5.8–5.10). What to draw is read by
+grasp is outlined in red with the reason (thesis figures 5.8–5.10); each recorded pick's outcome (held or not,
+and why) at the end of its TCP path. What to draw is read by
 ``recordings.scene_loading``; the drawing is ``recordings.scene_drawing``.
 """
 
@@ -35,5 +36,7 @@ def run(args: argparse.Namespace) -> int:
         what = ("no plan recorded" if plan is None else
                 f"{plan.strategy} grasp, mode {plan.mode}" if plan.success else f"no grasp: {plan.reason}")
         print(f"  {o.label} at ({o.position[0]:.3f}, {o.position[1]:.3f}) m: {what}")
+    for outcome in scene.outcomes:
+        print(f"  pick {outcome.summary()}")
     print(f"figure: {args.out} ({FIGURE_SIZE_PX[0]} x {FIGURE_SIZE_PX[1]} px)")
     return 0
