@@ -1,7 +1,7 @@
 """The robot node and the executor node in-process (tests/helpers/fake_node.py's NodeHarness: their real main
 loops, decoding, replies and mirroring on an in-process session): the robot's refusals with the contract's reasons,
 its state rate, a stop that halts at once; the executor's refusals (not approved, no robot) and a stop during a pick
-reported as ``stopped``."""
+reported as ``stopped``, with its PickOutcome (not held, why)."""
 
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ from helpers.launch import wait_until
 from msgs.codec import decode, encode
 from msgs.execution import ExecuteRequest, ExecutionReport
 from msgs.header import Header
+from msgs.pick_outcome import PickOutcome
 from msgs.robot import ExecutionResult, JointState, JointTrajectory, StopCommand, TrajectoryPoint, TrajectorySegment
 from nodes import executor_node, robot_node
 from nodes.approval import gate
@@ -169,6 +170,10 @@ def test_executor_reports_stopped_when_the_arm_is_stopped_mid_pick(robot):
         # the motion step is mirrored as an exchange for the recorder and `glovebox check`
         keys = {k for k, _ in session.puts}
         assert {f"{NS}/rpc/request/executor/motion", f"{NS}/rpc/reply/executor/motion"} <= keys
+        # an executed pick always gets its outcome, here not held because the robot stopped
+        outcomes = _messages(session, f"{NS}/pick/outcome", PickOutcome)
+        assert [(o.held, o.trajectory_id, o.object) for o in outcomes] == [(False, report.trajectory_id, plan.object)]
+        assert outcomes[0].reason.startswith("stopped: stop by operator-1") and outcomes[0].source == "kinematic"
     finally:
         executor.stop()
 

@@ -1,0 +1,97 @@
+"""One pick with physics end to end under ``glovebox launch`` (separate processes, real Zenoh on a free loopback
+port, own namespace): the robot node runs the MuJoCo source (``robot.source = "physics"``), the default pipeline
+with execution on and auto approval picks the one small can of the scene, the executor holds it 2 s and judges it;
+the recording holds its ``PickOutcome`` (held, lifted, the fingers' report matching the predicted stall pattern,
+perception no longer seeing it at its old place), the robot's ``SimTruth``, and the Foxglove outcome channel;
+``glovebox check`` re-plans the recorded exchanges (grasp, IK, motion) identically and ``glovebox plot`` names the
+outcome; the robot node logs its real-time factor, at least real time. The same pick with the can's friction
+overridden to 0.02 (``robot.physics``) is reported not held, with the reason — the physics decides, not a replay."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+import pytest
+from helpers.launch import REPO, Launch
+
+from msgs import keys
+from msgs.codec import decode
+from msgs.execution import ExecutionReport
+from msgs.pick_outcome import PickOutcome
+from msgs.robot import SimTruth
+
+pytestmark = pytest.mark.integration
+
+ONE_CAN = """# one small can alone in the glovebox
+[camera]
+position = [-0.30, 0.45, 0.65]
+look_at  = [0.45, 0.00, 0.00]
+
+[[objects]]
+name = "small_can"
+position = [0.45, 0.10]
+yaw_deg = 0.0
+"""
+
+
+def _physics_launch(tmp_path, model_path, frames: int, *extra: str) -> tuple[Launch, dict]:
+    scene = tmp_path / "one_can.toml"
+    scene.write_text(ONE_CAN)
+    out = tmp_path / "run.mcap"
+    launch = Launch("--frames", str(frames), "--execute", "--record", str(out), "--set", 'robot.source="physics"',
+                    "--set", f'robot.scene="{scene}"', "--set", f'camera.scene="{scene}"',
+                    "--set", "camera.rate_hz=5.0", *extra, model=model_path)
+    code = launch.finish(240)
+    assert code == 0, launch.text[-3000:]
+    from recordings.mcap_reader import read_messages
+
+    by_key: dict[str, list] = {}
+    for m in read_messages(out):
+        by_key.setdefault(m.key, []).append(m)
+    return launch, by_key
+
+
+def test_a_physics_pick_in_the_launched_pipeline_is_held_recorded_and_checked(tmp_path, model_path):
+    launch, by_key = _physics_launch(tmp_path, model_path, 200)
+    ns, out = launch.namespace, tmp_path / "run.mcap"
+    outcomes = [decode(m.payload, PickOutcome) for m in by_key.get(keys.pick_outcome(ns), [])]
+    assert len(outcomes) == 1, launch.text[-3000:]
+    o = outcomes[0]
+    assert (o.object, o.held, o.lifted, o.source, o.reason) == ("small_can", True, True, "physics", ""), o
+    assert 0.08 <= o.lift_height_m <= 0.12 and o.slip_m < 0.005 and o.hold_s == 2.0
+    assert any(o.object_detected) and o.stall_check == "ok" and o.perception == "gone"
+    assert any(c.body.startswith("finger_") for c in o.contacts)
+    reports = [decode(m.payload, ExecutionReport) for m in by_key[keys.executor_results(ns)]]
+    assert [(r.success, r.reason, r.trajectory_id) for r in reports] == [(True, "ok", o.trajectory_id)]
+    truths = [decode(m.payload, SimTruth) for m in by_key[keys.robot_sim_truth(ns)]]
+    assert any(t.held == "small_can" for t in truths) and {p.name for p in truths[-1].objects} == {"small_can"}
+    # the robot node kept at least real time while it ran the pick
+    rtf = re.search(r"real-time factor ([\d.]+) \(([\d.]+) s simulated in ([\d.]+) s of stepping\), kept ([\d.]+)",
+                    launch.text)
+    assert rtf and float(rtf.group(1)) >= 1.0 and float(rtf.group(2)) > 5.0, launch.text[-3000:]
+    from mcap.reader import make_reader
+
+    with open(out, "rb") as f:
+        topics = {c.topic for c in make_reader(f).get_summary().channels.values()}
+    assert f"{ns}/view/outcomes" in topics
+    check = subprocess.run([sys.executable, "-m", "nodes.cli.main", "check", str(out)], cwd=REPO,
+                           capture_output=True, text=True, timeout=120)
+    assert check.returncode == 0, check.stdout[-3000:] + check.stderr[-2000:]
+    assert re.search(r"ok\s+executor/motion", check.stdout), check.stdout
+    plot = subprocess.run([sys.executable, "-m", "nodes.cli.main", "plot", str(out), "--out", str(tmp_path / "p.png")],
+                          cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert plot.returncode == 0 and "pick held small_can: lifted" in plot.stdout, plot.stdout + plot.stderr
+
+
+def test_the_same_pick_at_friction_0_02_is_reported_not_held_with_the_reason(tmp_path, model_path):
+    launch, by_key = _physics_launch(tmp_path, model_path, 60, "--set", "robot.physics={small_can={friction=0.02}}")
+    ns = launch.namespace
+    outcomes = [decode(m.payload, PickOutcome) for m in by_key.get(keys.pick_outcome(ns), [])]
+    assert len(outcomes) == 1, launch.text[-3000:]
+    o = outcomes[0]
+    assert (o.object, o.held, o.source) == ("small_can", False, "physics") and o.reason, o
+    assert not o.lifted and o.lift_height_m < 0.05
+    reports = [decode(m.payload, ExecutionReport) for m in by_key[keys.executor_results(ns)]]
+    assert [(r.success, r.reason, r.detail) for r in reports] == [(False, "not_held", o.reason)]
