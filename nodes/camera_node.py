@@ -6,8 +6,10 @@ The source is chosen in the pipeline file (``source = "sim" | "file" | "realsens
 folder). A posed depth frame goes out as ``DepthImage`` on port ``depth``, anything else as
 ``PointCloud`` on port ``points``. The simulator's ground truth goes out as an ``ObjectList`` on port
 ``truth`` with each frame, its parent the frame's id. The pipeline file maps the ports to keys. With input
-port ``world`` mapped (the robot's ``GripperState``), a source that can (the simulated Kinect) stops rendering the
-object the robot holds, so perception's next frames show it gone from the floor.
+port ``sim_truth`` mapped (the robot's ``SimTruth``), a source that can (the simulated Kinect) renders the scene's
+objects where the robot's simulator has them: a held or airborne object not at all, a pushed or dropped one where it
+came to rest (robots/world_truth.floor_placements), so perception's next frames show the world as the robot left it.
+With only port ``world`` mapped (the robot's ``GripperState``) it stops rendering the object the robot holds.
 Frames are paced on an absolute schedule (frame i at t0 + i / rate_hz), so a slow frame does not shift
 the ones after it; a frame
 more than one period behind schedule is counted ``late``.
@@ -69,7 +71,16 @@ def main_loop(node: Node, params: CameraParams) -> None:
     truth_key = cfg.output_key("truth") if truth is not None else ""
     held: dict[str, tuple[float, float] | None] = {}  # picked objects not yet taken out of the scene
     removed: set[str] = set()
-    if cfg.has_input("world") and hasattr(source, "remove_object"):
+    world: dict = {}  # the latest SimTruth's floor placements, applied before the next frame
+    if cfg.has_input("sim_truth") and hasattr(source, "show_world"):
+        from msgs.robot import SimTruth
+        from robots.world_truth import floor_placements
+
+        def on_truth(state: SimTruth) -> None:
+            world["placements"] = floor_placements(state)
+
+        node.subscribe(cfg.input_key("sim_truth"), SimTruth, on_truth, latest_only=True)
+    elif cfg.has_input("world") and hasattr(source, "remove_object"):
         from msgs.robot import GripperState
 
         def on_gripper(state: GripperState) -> None:
@@ -86,6 +97,10 @@ def main_loop(node: Node, params: CameraParams) -> None:
     try:
         stream = source.frames()
         while not node.stopping.is_set() and (frames <= 0 or index < frames):
+            placements = world.pop("placements", None)
+            if placements is not None and source.show_world(placements):
+                truth = source.truth() if truth is not None else None
+                node.count("world_changes")
             for name in list(held):
                 near = held.pop(name)
                 removed.add(name)

@@ -31,3 +31,28 @@ def sim_truth(source, header: Header | None = None) -> SimTruth:
             slip = float(source.slip_m())
     return SimTruth(header=header or Header(), objects=[ObjectPose(name=n, pose=objects[n]) for n in sorted(objects)],
                     held=held, contacts=contacts, slip_m=slip)
+
+
+FLOOR_REST_M = 0.01
+"""An object rests on the floor when its base centre is at most this high (metres)..."""
+UPRIGHT_DEG = 10.0
+"""...and its axis is at most this far from vertical (degrees)."""
+
+
+def floor_placements(truth: SimTruth) -> dict[str, tuple[float, float, float] | None]:
+    """Per object of ``truth``: where it stands on the floor, (x m, y m, yaw deg), or None when it does not stand
+    there (held, in the air, tipped over) — what a camera that renders objects standing on the floor can show
+    (perception/camera_sources/sim_camera.py). Yaw about z from the rotation: atan2(R[1,0], R[0,0]); tilt:
+    acos(R[2,2])."""
+    import math
+
+    from robots.geometry import rotation_from_quaternion
+
+    out: dict[str, tuple[float, float, float] | None] = {}
+    for o in truth.objects:
+        rot = rotation_from_quaternion(o.pose.orientation)
+        tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(rot[2, 2])))))
+        resting = o.name != truth.held and abs(float(o.pose.position[2])) <= FLOOR_REST_M and tilt <= UPRIGHT_DEG
+        out[o.name] = ((float(o.pose.position[0]), float(o.pose.position[1]),
+                        math.degrees(math.atan2(float(rot[1, 0]), float(rot[0, 0])))) if resting else None)
+    return out

@@ -15,6 +15,10 @@ from perception.camera_sources.params import check_known, get_int, get_str
 
 _PARAMS = {"scene", "seed", "frames"}
 KINECT_DEPTH_SCALE_M = 0.001
+MOVED_M = 0.005
+"""``show_world`` re-renders when an object moved more than this (metres)..."""
+TURNED_DEG = 2.0
+"""...or turned more than this (degrees), or appeared or vanished."""
 
 
 class SimulatedKinectSource:
@@ -25,6 +29,7 @@ class SimulatedKinectSource:
         path = scene_path or str(default_scene_path())
         self.seed = seed
         self.simulator = KinectSimulator(Scene.load(path), seed=seed)
+        self.original = self.simulator.scene
         self.max_frames = int(frames)
         self.name = f"sim:{path} (seed {seed})"
         self._origin = f"sim:{path}"
@@ -51,6 +56,37 @@ class SimulatedKinectSource:
         scene = self.simulator.scene.without(name, near_xy)
         if scene is self.simulator.scene:
             return False
+        self.simulator = KinectSimulator(scene, seed=self.seed, model=self.simulator.model,
+                                         catalog=self.simulator.catalog, glovebox=self.simulator.glovebox)
+        return True
+
+    def show_world(self, placements: dict[str, tuple[float, float, float] | None]) -> bool:
+        """Render the scene's objects where the robot's simulator has them: per name, standing at (x m, y m, yaw deg)
+        or not at all (None: held, in the air, tipped over); objects of the scene the mapping does not name stay as
+        the scene file has them, names the scene does not have are ignored. True when what is rendered changed by
+        more than ``MOVED_M`` / ``TURNED_DEG`` (the static raycast is redone, ~0.1 s)."""
+        import math
+
+        import msgspec
+
+        from perception.kinect_simulator import KinectSimulator
+        from perception.scene import SceneObject
+
+        objects = []
+        for o in self.original.objects:
+            if o.name not in placements:
+                objects.append(o)
+            elif placements[o.name] is not None:
+                x, y, yaw = placements[o.name]
+                objects.append(SceneObject(name=o.name, position=(x, y), yaw_deg=yaw))
+        now = self.simulator.scene.objects
+        same = len(now) == len(objects) and all(
+            a.name == b.name and math.dist(a.position, b.position) <= MOVED_M
+            and abs((a.yaw_deg - b.yaw_deg + 180.0) % 360.0 - 180.0) <= TURNED_DEG
+            for a, b in zip(now, objects, strict=True))
+        if same:
+            return False
+        scene = msgspec.structs.replace(self.simulator.scene, objects=objects)
         self.simulator = KinectSimulator(scene, seed=self.seed, model=self.simulator.model,
                                          catalog=self.simulator.catalog, glovebox=self.simulator.glovebox)
         return True
