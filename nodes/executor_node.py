@@ -23,7 +23,8 @@ the stall pattern predicted for the planned object (``stall_check``, robots/phys
 report fingers only), the object is in the hand, rose with it and did not slip (from the robot's ``SimTruth``,
 port ``sim_truth``, when the robot is a simulator; else the plan's pose before and the gripper's ``held_pose``
 after), and perception's next frame after the hold (port ``objects``, within ``perception_wait_s``) shows no
-object at its old place. Every pick whose trajectory was sent gets a ``PickOutcome`` on port ``outcomes``.
+object at its old place. Every pick whose trajectory was sent gets a ``PickOutcome`` on port ``outcomes``. A pick
+judged not held whose hand closed on nothing gets the hand opened (port ``gripper``), so the next pick can close.
 
 Parameters: ``ExecutorParams``.
 """
@@ -40,7 +41,7 @@ from msgs.codec import encode
 from msgs.execution import ExecuteRequest, ExecutionReport
 from msgs.header import Header
 from msgs.objects import ObjectList
-from msgs.robot import ExecutionResult, GripperState, JointState, SimTruth
+from msgs.robot import ExecutionResult, GripperCommand, GripperState, JointState, SimTruth
 from nodes.runtime.node import Node, exit_process, run_node
 from nodes.runtime.params import NodeParams
 
@@ -57,6 +58,9 @@ class ExecutorParams(NodeParams):
     """Seconds to wait for a fresh joint state to plan from before answering ``robot_unavailable``."""
     result_margin_s: Annotated[float, msgspec.Meta(ge=0)] = 3.0
     """Seconds beyond the trajectory's duration to wait for the robot's result."""
+    running_wait_s: Annotated[float, msgspec.Meta(ge=0)] = 10.0
+    """Seconds beyond that to keep waiting while the robot's joint states still show the trajectory running (a
+    physics hand's close lasts until the fingers stall, up to 4 s, however long the plan gave it)."""
     hold_s: Annotated[float, msgspec.Meta(ge=0)] = 2.0
     """Seconds to hold the object up after a successful trajectory before judging the pick (the issue's 2 s)."""
     perception_wait_s: Annotated[float, msgspec.Meta(ge=0)] = 2.0
@@ -132,9 +136,11 @@ class RobotView:
                 self.lock.wait(min(left, 0.05))
             return self.joint, self.gripper
 
-    def wait_result(self, trajectory_id: str, deadline: float, max_age_s: float) -> tuple[ExecutionResult | None, str]:
-        """The result of ``trajectory_id`` by ``deadline`` (monotonic s), or (None, why not): no result in time, or
-        no joint state for ``max_age_s`` (the robot went away)."""
+    def wait_result(self, trajectory_id: str, deadline: float, max_age_s: float,
+                    running_s: float = 0.0) -> tuple[ExecutionResult | None, str]:
+        """The result of ``trajectory_id`` by ``deadline`` (monotonic s; up to ``running_s`` later while the joint
+        states still show it running), or (None, why not): no result in time, or no joint state for ``max_age_s``
+        (the robot went away)."""
         with self.lock:
             while trajectory_id not in self.results:
                 now = time.monotonic()
@@ -142,7 +148,8 @@ class RobotView:
                     age = now - self.joint_at
                     return None, f"no joint states for {age:.1f} s while trajectory {trajectory_id} ran (the robot " \
                                  "node is gone?)"
-                if now >= deadline:
+                running = self.joint is not None and self.joint.trajectory_id == trajectory_id
+                if now >= deadline + (running_s if running else 0.0):
                     return None, f"no result for trajectory {trajectory_id} in time"
                 self.lock.wait(min(deadline - now, 0.05))
             self.awaited.discard(trajectory_id)
@@ -194,6 +201,7 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
     seen_objects = PerceptionView() if cfg.has_input("objects") else None
     trajectory_key, results_key = cfg.output_key("trajectory"), cfg.output_key("results")
     outcomes_key = cfg.output_key("outcomes") if cfg.outputs.get("outcomes") else ""
+    gripper_key = cfg.output_key("gripper") if cfg.outputs.get("gripper") else ""
     motion_key = cfg.output_key("motion")
     motion_request_key, motion_reply_key = keys.rpc_request(node.ns, motion_key), keys.rpc_reply(node.ns, motion_key)
 
@@ -243,7 +251,7 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
         node.publish(trajectory_key, trajectory)
         expected = _predict_stall(node, plan, gripper) if params.stall_check else None
         result, why = view.wait_result(trajectory.id, t + duration_s + params.result_margin_s,
-                                       params.state_timeout_s)
+                                       params.state_timeout_s, params.running_wait_s)
         timing["execute"] = (time.monotonic() - t) * 1e3
         sent = dict(trajectory_id=trajectory.id, trajectory=trajectory, start_q=start_q)
         if result is None:
@@ -261,8 +269,19 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
         outcome = outcome_of(plan, trajectory, result, before, expected, hold_s=params.hold_s)
         timing["hold"] = (time.monotonic() - t) * 1e3
         if not outcome.held:
-            return report(False, "not_held", outcome.reason, result=result, **sent)
+            return report(False, "not_held", outcome.reason + open_empty_hand(), result=result, **sent)
         return report(True, "ok", f"{outcome.summary()}; {motion.detail}", result=result, **sent)
+
+    def open_empty_hand() -> str:
+        """After a pick judged not held: open a hand that closed on nothing, so the next pick can close again
+        (a hand that still holds something keeps it: the next plans are refused with ``holding``)."""
+        with view.lock:
+            gripper = view.gripper
+        if not gripper_key or gripper is None or gripper.held or gripper.opening >= 0.99:
+            return ""
+        node.publish(gripper_key, GripperCommand(header=node.header(), action="open", mode=gripper.mode))
+        node.count("hand_opened")
+        return "; the empty hand opened"
 
     def outcome_of(plan, trajectory, result: ExecutionResult, before: dict, expected, hold_s: float):
         """Judge the pick from what the robot and perception report now, publish its PickOutcome, return it."""

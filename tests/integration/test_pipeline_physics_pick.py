@@ -89,9 +89,12 @@ def test_the_same_pick_at_friction_0_02_is_reported_not_held_with_the_reason(tmp
     launch, by_key = _physics_launch(tmp_path, model_path, 60, "--set", "robot.physics={small_can={friction=0.02}}")
     ns = launch.namespace
     outcomes = [decode(m.payload, PickOutcome) for m in by_key.get(keys.pick_outcome(ns), [])]
-    assert len(outcomes) == 1, launch.text[-3000:]
-    o = outcomes[0]
-    assert (o.object, o.held, o.source) == ("small_can", False, "physics") and o.reason, o
-    assert not o.lifted and o.lift_height_m < 0.05
-    reports = [decode(m.payload, ExecutionReport) for m in by_key[keys.executor_results(ns)]]
-    assert [(r.success, r.reason, r.detail) for r in reports] == [(False, "not_held", o.reason)]
+    assert outcomes, launch.text[-3000:]
+    # the operator may try again where perception now sees the can: every try fails the same way
+    assert all((o.object, o.held, o.lifted, o.source) == ("small_can", False, False, "physics") for o in outcomes)
+    first = outcomes[0]
+    assert first.reason and first.lift_height_m < 0.05 and first.hold_s == 2.0, first
+    reports = {r.trajectory_id: r for r in (decode(m.payload, ExecutionReport)
+                                             for m in by_key[keys.executor_results(ns)])}
+    report = reports[first.trajectory_id]
+    assert (report.success, report.reason) == (False, "not_held") and report.detail.startswith(first.reason)
