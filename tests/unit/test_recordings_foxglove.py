@@ -166,3 +166,25 @@ def test_a_point_cloud_is_decimated_and_moved_into_the_base_frame(tmp_path):
     assert len(a) <= 20_000 and len(a) >= 16_000  # every 3rd point of 50 000
     assert first.frame_id == "base_link" and np.allclose(a, pts[::3] + [1.0, 2.0, 3.0], atol=1e-6)
     assert second.frame_id == "mug_file" and np.allclose(b, pts[::3])  # no pose: left in its own frame
+
+
+def test_each_pick_outcome_is_a_log_line_info_when_held_warning_with_the_reason_when_not(tmp_path):
+    from foxglove_schemas_protobuf.Log_pb2 import Log
+
+    from msgs.pick_outcome import PickOutcome
+
+    held = PickOutcome(header=Header(sender="executor", seq=1), object="small_can", held=True, lifted=True,
+                       lift_height_m=0.1, slip_m=0.0005, hold_s=2.0, source="physics")
+    dropped = PickOutcome(header=Header(sender="executor", seq=2), object="small_can", held=False, hold_s=2.0,
+                          reason="no finger detected the object (the fingers closed fully)", source="physics")
+    path = tmp_path / "o.mcap"
+    with McapRecordWriter(path, NS, foxglove=True) as w:
+        w.write(f"{NS}/pick/outcome", encode(held), log_time_ns=0)
+        w.write(f"{NS}/pick/outcome", encode(dropped), log_time_ns=10**9)
+    logs = [(t, m) for t, s, m in decoded(path) if s == "foxglove.Log"]
+    assert [t for t, _ in logs] == [f"{NS}/view/outcomes"] * 2
+    (_, a), (_, b) = logs
+    assert (a.level, a.message, a.name) == (Log.INFO, "held small_can: lifted 100 mm, slipped 0.5 mm in 2 s",
+                                            "pick/physics")
+    assert b.level == Log.WARNING and b.message == "small_can not held: no finger detected the object (the fingers " \
+                                                   "closed fully)"
