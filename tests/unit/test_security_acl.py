@@ -34,9 +34,9 @@ def test_default_pipeline_policy():
         ("ingress", "put", "glovebox/camera/kinect/depth"), ("ingress", "put", "glovebox/sim/truth"),
         ("ingress", "put", "glovebox/status/camera"), ("ingress", "liveliness_token", "glovebox/nodes/camera"),
         ("egress", "declare_subscriber", "glovebox/**"),  # a declared publisher must hear of subscribers
-        # its `world` input: the simulated Kinect renders the scene as the robot leaves it
-        ("ingress", "declare_subscriber", "glovebox/robot/gripper_state"),
-        ("egress", "put", "glovebox/robot/gripper_state"),
+        # its `sim_truth` input: the simulated Kinect renders the scene as the robot's simulator has it
+        ("ingress", "declare_subscriber", "glovebox/robot/sim_truth"),
+        ("egress", "put", "glovebox/robot/sim_truth"),
     }
     planner = _grants(policy, "planner")
     assert ("ingress", "declare_queryable", "glovebox/planner/grasp") in planner
