@@ -21,12 +21,13 @@ from msgs.objects import Obstacle
 from msgs.robot import ExecutionResult, JointTrajectory
 
 EXECUTE_REASONS = ("ok", "no_path", "trajectory_limits", "invalid", "holding", "not_approved", "robot_unavailable",
-                   "stopped", "invalid_trajectory", "not_at_start", "busy", "gripper_failed", "not_held")
+                   "stopped", "invalid_trajectory", "not_at_start", "busy", "gripper_failed", "not_held", "aborted")
 """Why a pick ended: ``ok`` (picked), the motion planner's refusals (``no_path`` with what blocks,
 ``trajectory_limits``, ``invalid``, ``holding``), ``not_approved`` (the approval gate said no, with why),
 ``robot_unavailable`` (no joint states, or no result in time), and the robot's own reasons
 (``stopped``, ``invalid_trajectory``, ``not_at_start``, ``busy``, ``gripper_failed``); ``not_held`` (the trajectory
-ran to its end but the gripper closed on nothing)."""
+ran to its end but the pick was judged not held); ``aborted`` (the fingers' stall pattern at the end of the close did
+not match the planned object's: the arm stopped, the hand opened and the arm backed off, docs/execution.md)."""
 
 
 class ExecuteRequest(msgspec.Struct, forbid_unknown_fields=True, kw_only=True, frozen=True):

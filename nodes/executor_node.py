@@ -25,6 +25,10 @@ port ``sim_truth``, when the robot is a simulator; else the plan's pose before a
 after), and perception's next frame after the hold (port ``objects``, within ``perception_wait_s``) shows no
 object at its old place. Every pick whose trajectory was sent gets a ``PickOutcome`` on port ``outcomes``. A pick
 judged not held whose hand closed on nothing gets the hand opened (port ``gripper``), so the next pick can close.
+When the stall pattern at the end of the close does not match the prediction (the object is not what the plan
+thought: another size, or none), the pick is aborted at once (the thesis's force check, §6.2.1): a stop (port
+``stop``), the hand opened, the arm backed off along the approach line (planner.motion.back_off), reason
+``aborted``.
 
 Parameters: ``ExecutorParams``.
 """
@@ -41,7 +45,7 @@ from msgs.codec import encode
 from msgs.execution import ExecuteRequest, ExecutionReport
 from msgs.header import Header
 from msgs.objects import ObjectList
-from msgs.robot import ExecutionResult, GripperCommand, GripperState, JointState, SimTruth
+from msgs.robot import ExecutionResult, GripperCommand, GripperState, JointState, SimTruth, StopCommand
 from nodes.runtime.node import Node, exit_process, run_node
 from nodes.runtime.params import NodeParams
 
@@ -71,6 +75,8 @@ class ExecutorParams(NodeParams):
 
 
 PARAMS = ExecutorParams
+ABORT_OPEN_S = 1.0
+"""After an abort, seconds the hand gets to open before the arm backs off (the Robotiq opens fully in ≈ 1 s)."""
 
 
 def error_report(request: ExecuteRequest | None, reason: str) -> ExecutionReport:
@@ -115,6 +121,19 @@ class RobotView:
         with self.lock:
             self.at_close = None
             self.watched = (trajectory.id, trajectory.points[close.end].t) if close else None
+
+    def wait_close_end(self, deadline: float) -> GripperState | None:
+        """The gripper's state at the end of the watched close, once the joint states show the trajectory past it
+        (the lift began); None when the trajectory ended first or ``deadline`` (monotonic s) passed."""
+        with self.lock:
+            while self.watched is not None:
+                j, (trajectory_id, close_end) = self.joint, self.watched
+                if trajectory_id in self.results or time.monotonic() >= deadline:
+                    return None
+                if j is not None and j.trajectory_id == trajectory_id and j.t > close_end + 1e-6:
+                    return self.at_close
+                self.lock.wait(0.05)
+            return None
 
     def on_result(self, result: ExecutionResult) -> None:
         with self.lock:
@@ -202,6 +221,7 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
     trajectory_key, results_key = cfg.output_key("trajectory"), cfg.output_key("results")
     outcomes_key = cfg.output_key("outcomes") if cfg.outputs.get("outcomes") else ""
     gripper_key = cfg.output_key("gripper") if cfg.outputs.get("gripper") else ""
+    stop_key = cfg.output_key("stop") if cfg.outputs.get("stop") else ""
     motion_key = cfg.output_key("motion")
     motion_request_key, motion_reply_key = keys.rpc_request(node.ns, motion_key), keys.rpc_reply(node.ns, motion_key)
 
@@ -250,8 +270,17 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
         t = time.monotonic()
         node.publish(trajectory_key, trajectory)
         expected = _predict_stall(node, plan, gripper) if params.stall_check else None
-        result, why = view.wait_result(trajectory.id, t + duration_s + params.result_margin_s,
-                                       params.state_timeout_s, params.running_wait_s)
+        deadline = t + duration_s + params.result_margin_s
+        mismatch = ""
+        if expected is not None and stop_key:
+            # the thesis's force check: the fingers' report at the end of the close against the prediction
+            mismatch = stall_check_text(expected, view.wait_close_end(deadline + params.running_wait_s))
+            mismatch = "" if mismatch == "ok" else mismatch
+            if mismatch:
+                node.publish(stop_key, StopCommand(header=node.header(), by=node.name,
+                                                   why=f"stall pattern mismatch: {mismatch}"))
+                node.count("aborted")
+        result, why = view.wait_result(trajectory.id, deadline, params.state_timeout_s, params.running_wait_s)
         timing["execute"] = (time.monotonic() - t) * 1e3
         sent = dict(trajectory_id=trajectory.id, trajectory=trajectory, start_q=start_q)
         if result is None:
@@ -261,6 +290,10 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
                                                          success=False, reason="robot_unavailable", detail=why),
                        before, expected, hold_s=0.0)
             return report(False, "robot_unavailable", why, **sent)
+        if mismatch and result.reason == "stopped":
+            backed = back_off(trajectory, gripper.mode if gripper else trajectory.gripper_mode)
+            outcome = outcome_of(plan, trajectory, result, before, expected, hold_s=0.0, aborted=mismatch)
+            return report(False, "aborted", outcome.reason + backed, result=result, **sent)
         if not result.success:
             outcome_of(plan, trajectory, result, before, expected, hold_s=0.0)
             return report(False, result.reason, result.detail, result=result, **sent)
@@ -271,6 +304,30 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
         if not outcome.held:
             return report(False, "not_held", outcome.reason + open_empty_hand(), result=result, **sent)
         return report(True, "ok", f"{outcome.summary()}; {motion.detail}", result=result, **sent)
+
+    def back_off(trajectory, mode: str) -> str:
+        """After an abort: open the hand, let it open, and back off along the approach line ("" when it did, else
+        why not, as a detail to append)."""
+        from msgs.errors import GloveboxError
+        from planner.motion.back_off import back_off_trajectory
+
+        if gripper_key:
+            node.publish(gripper_key, GripperCommand(header=node.header(), action="open", mode=mode))
+        node.stopping.wait(ABORT_OPEN_S)
+        with view.lock:
+            joint = view.joint
+        try:
+            back = back_off_trajectory(trajectory, list(joint.position), header=node.header())
+        except GloveboxError as exc:
+            return f"; no back-off: {exc}"
+        with view.lock:
+            view.awaited.add(back.id)
+        node.publish(trajectory_key, back)
+        result, why = view.wait_result(back.id, time.monotonic() + back.points[-1].t + params.result_margin_s,
+                                       params.state_timeout_s, params.running_wait_s)
+        if result is None or not result.success:
+            return f"; the back-off failed: {why or f'{result.reason}: {result.detail}'}"
+        return ""
 
     def open_empty_hand() -> str:
         """After a pick judged not held: open a hand that closed on nothing, so the next pick can close again
@@ -283,7 +340,8 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
         node.count("hand_opened")
         return "; the empty hand opened"
 
-    def outcome_of(plan, trajectory, result: ExecutionResult, before: dict, expected, hold_s: float):
+    def outcome_of(plan, trajectory, result: ExecutionResult, before: dict, expected, hold_s: float,
+                   aborted: str = ""):
         """Judge the pick from what the robot and perception report now, publish its PickOutcome, return it."""
         with view.lock:
             gripper, truth, at_close = view.gripper, view.truth, view.at_close
@@ -300,10 +358,12 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
             frame = seen_objects.next_after(time.monotonic(), params.perception_wait_s)
             verdict = perception_verdict(frame.objects if frame is not None else None,
                                          (plan.detected.position[0], plan.detected.position[1]))
+        stall = aborted or (stall_check_text(expected, at_close) if result.success else "")
+        if aborted:  # the fingers as they stopped on the object, not as the opened hand reports them now
+            gripper = at_close or gripper
         outcome = judge_pick(PickEvidence(target=target, result=result, gripper=gripper, before=before, after=after,
-                                          slip_m=slip, contacts=contacts,
-                                          stall_check=stall_check_text(expected, at_close) if result.success else "",
-                                          perception=verdict, hold_s=hold_s, source=_source_of(truth, gripper)),
+                                          slip_m=slip, contacts=contacts, stall_check=stall, perception=verdict,
+                                          hold_s=hold_s, source=_source_of(truth, gripper), aborted=bool(aborted)),
                              header=node.header(parent=trajectory.id), plan_id=plan.header.id,
                              trajectory_id=trajectory.id)
         if outcomes_key:

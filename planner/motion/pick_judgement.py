@@ -15,7 +15,8 @@ After the trajectory (grasp, lift, retreat) and a hold of ``hold_s`` seconds, th
 6. perception's next frame after the hold no longer shows an object within ``OLD_PLACE_M`` of its old place
    (when checked: ``perception`` "gone"; "no_frame" and "" do not count against it).
 
-The first of these that fails is the ``reason``. Neighbours displaced: the largest horizontal displacement
+The first of these that fails is the ``reason``; a pick aborted at the end of the close on a stall-pattern
+mismatch (``aborted``) is not held for that reason. Neighbours displaced: the largest horizontal displacement
 |xy_after − xy_before| of any other object (0 when the poses are unknown). Deterministic: the same evidence gives
 the same outcome.
 """
@@ -49,7 +50,8 @@ class PickEvidence(msgspec.Struct, kw_only=True, frozen=True):
     simulator's truth, or the plan's pose before and the gripper's ``held_pose`` after); the ``slip_m`` and the
     target's ``contacts`` at the end (when the source can tell); the ``stall_check`` ("" not checked, "ok", or the
     mismatch); the ``perception`` verdict (PERCEPTION_VERDICTS); ``hold_s`` held, ``lift_m`` the planned lift, the
-    robot ``source``."""
+    robot ``source``; ``aborted``: the pick was stopped at the end of the close because the stall pattern did not
+    match (the hand opened, the arm backed off)."""
 
     target: str
     result: ExecutionResult
@@ -63,6 +65,7 @@ class PickEvidence(msgspec.Struct, kw_only=True, frozen=True):
     hold_s: float = HOLD_S
     lift_m: float = 0.10
     source: str = ""
+    aborted: bool = False
 
 
 def judge_pick(e: PickEvidence, header: Header | None = None, plan_id: str = "",
@@ -77,7 +80,10 @@ def judge_pick(e: PickEvidence, header: Header | None = None, plan_id: str = "",
     moved = [float(np.hypot(e.after[n].position[0] - p.position[0], e.after[n].position[1] - p.position[1]))
              for n, p in e.before.items() if n != e.target and n in e.after]
     reason = ""
-    if not e.result.success:
+    if e.aborted:
+        reason = (f"aborted: the stall pattern does not match the planned object: {e.stall_check}; the hand opened "
+                  "and the arm backed off")
+    elif not e.result.success:
         reason = f"{e.result.reason}: {e.result.detail}"
     elif detected and not any(detected):
         reason = "no finger detected the object (the fingers closed fully)"
@@ -100,7 +106,8 @@ def judge_pick(e: PickEvidence, header: Header | None = None, plan_id: str = "",
                        lift_height_m=lift or 0.0, slip_m=float(e.slip_m), hold_s=float(e.hold_s),
                        object_detected=detected, finger_positions=list(grip.finger_positions) if grip else [],
                        neighbours_displaced_m=max(moved, default=0.0), contacts=list(e.contacts),
-                       stall_check=e.stall_check, perception=e.perception, reason=reason, plan_id=plan_id,
+                       aborted=e.aborted, stall_check=e.stall_check, perception=e.perception, reason=reason,
+                       plan_id=plan_id,
                        trajectory_id=trajectory_id, source=e.source)
 
 

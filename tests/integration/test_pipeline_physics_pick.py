@@ -5,7 +5,9 @@ the recording holds its ``PickOutcome`` (held, lifted, the fingers' report match
 perception no longer seeing it at its old place), the robot's ``SimTruth``, and the Foxglove outcome channel;
 ``glovebox check`` re-plans the recorded exchanges (grasp, IK, motion) identically and ``glovebox plot`` names the
 outcome; the robot node logs its real-time factor, at least real time. The same pick with the can's friction
-overridden to 0.02 (``robot.physics``) is reported not held, with the reason — the physics decides, not a replay."""
+overridden to 0.02 (``robot.physics``) is reported not held, with the reason — the physics decides, not a replay.
+A medium can seen where the robot's world has a small can shows in the stall pattern and the pick is aborted (stop,
+open, back off)."""
 
 from __future__ import annotations
 
@@ -36,12 +38,16 @@ yaw_deg = 0.0
 """
 
 
-def _physics_launch(tmp_path, model_path, frames: int, *extra: str) -> tuple[Launch, dict]:
-    scene = tmp_path / "one_can.toml"
-    scene.write_text(ONE_CAN)
+def _physics_launch(tmp_path, model_path, frames: int, *extra: str, world: str = ONE_CAN,
+                    seen: str | None = None) -> tuple[Launch, dict]:
+    """Launch with the robot's scene ``world`` and the camera's ``seen`` (the same scene unless a test makes
+    perception see another object than the one the robot's world holds)."""
+    scene, camera_scene = tmp_path / "world.toml", tmp_path / "seen.toml"
+    scene.write_text(world)
+    camera_scene.write_text(world if seen is None else seen)
     out = tmp_path / "run.mcap"
     launch = Launch("--frames", str(frames), "--execute", "--record", str(out), "--set", 'robot.source="physics"',
-                    "--set", f'robot.scene="{scene}"', "--set", f'camera.scene="{scene}"',
+                    "--set", f'robot.scene="{scene}"', "--set", f'camera.scene="{camera_scene}"',
                     "--set", "camera.rate_hz=5.0", *extra, model=model_path)
     code = launch.finish(240)
     assert code == 0, launch.text[-3000:]
@@ -98,3 +104,24 @@ def test_the_same_pick_at_friction_0_02_is_reported_not_held_with_the_reason(tmp
                                              for m in by_key[keys.executor_results(ns)])}
     report = reports[first.trajectory_id]
     assert (report.success, report.reason) == (False, "not_held") and report.detail.startswith(first.reason)
+
+
+def test_a_misidentified_object_shows_in_the_stall_pattern_and_the_pick_is_aborted(tmp_path, model_path):
+    # perception sees a medium can where the robot's world has the small can (the thesis's §6.2.1 case): the
+    # fingers stop further closed than predicted for the medium can, the executor stops the arm at the end of the
+    # close, opens the hand and backs off along the approach line
+    world = ONE_CAN.replace("[0.45, 0.10]", "[0.40, -0.05]")  # where a medium can's side grasp plans
+    launch, by_key = _physics_launch(tmp_path, model_path, 60, world=world,
+                                     seen=world.replace("small_can", "medium_can"))
+    ns = launch.namespace
+    outcomes = [decode(m.payload, PickOutcome) for m in by_key.get(keys.pick_outcome(ns), [])]
+    assert outcomes, launch.text[-3000:]
+    o = outcomes[0]
+    assert (o.object, o.held, o.aborted, o.lifted) == ("medium_can", False, True, False), o
+    assert o.reason.startswith("aborted: the stall pattern does not match the planned object: finger")
+    assert o.stall_check and o.stall_check != "ok" and o.finger_positions and max(o.finger_positions) < 255
+    reports = [decode(m.payload, ExecutionReport) for m in by_key[keys.executor_results(ns)]]
+    assert (reports[0].success, reports[0].reason) == (False, "aborted")
+    assert reports[0].result is not None and reports[0].result.reason == "stopped"
+    assert len(by_key[keys.robot_trajectory(ns)]) >= 2  # the pick, then the back-off
+    assert "back-off@" + o.trajectory_id in launch.text and "stall pattern mismatch" in launch.text
