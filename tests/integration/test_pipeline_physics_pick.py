@@ -99,11 +99,15 @@ def test_the_same_pick_at_friction_0_02_is_reported_not_held_with_the_reason(tmp
     # the operator may try again where perception now sees the can: every try fails the same way
     assert all((o.object, o.held, o.lifted, o.source) == ("small_can", False, False, "physics") for o in outcomes)
     first = outcomes[0]
-    assert first.reason and first.lift_height_m < 0.05 and first.hold_s == 2.0, first
+    assert first.reason and first.lift_height_m < 0.05, first
+    # the can squeezes out of the fingers as they close: they close fully where the prediction has them stop on
+    # it, so the stall check aborts the pick at the end of the close (or, had they stalled, the lift finds it)
+    assert first.aborted or "no finger detected" in first.reason or "not lifted" in first.reason, first
     reports = {r.trajectory_id: r for r in (decode(m.payload, ExecutionReport)
                                              for m in by_key[keys.executor_results(ns)])}
     report = reports[first.trajectory_id]
-    assert (report.success, report.reason) == (False, "not_held") and report.detail.startswith(first.reason)
+    assert (report.success, report.reason) == (False, "aborted" if first.aborted else "not_held")
+    assert report.detail.startswith(first.reason)
 
 
 def test_a_misidentified_object_shows_in_the_stall_pattern_and_the_pick_is_aborted(tmp_path, model_path):
