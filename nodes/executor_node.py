@@ -13,8 +13,22 @@ check`` re-plans each recorded motion and compares the trajectories.
 Reasons (``msgs.execution.EXECUTE_REASONS``): ``not_approved``; ``robot_unavailable`` when no joint states came
 for ``state_timeout_s`` (before: none to plan from within ``robot_wait_s``; during: the robot went away) or no
 result came within the trajectory's duration + ``result_margin_s``; the motion planner's (``no_path`` …) and the
-robot's (``stopped`` …); ``not_held`` when the trajectory ran but the gripper closed on nothing. One request at a
+robot's (``stopped`` …); ``not_held`` when the trajectory ran but the pick was judged not held. One request at a
 time: a second waits for the first.
+
+Grasp validation (issue 12, docs/execution.md): after the robot's result is a success, the executor holds ``hold_s``
+seconds watching the gripper, then judges the pick (planner.motion.pick_judgement.judge_pick, the same rule as
+``glovebox pick --local --physics``): the gripper reports the object detected, on the fingers and at the positions
+the stall pattern predicted for the planned object (``stall_check``, robots/physics/stall_pattern.py; sources that
+report fingers only), the object is in the hand, rose with it and did not slip (from the robot's ``SimTruth``,
+port ``sim_truth``, when the robot is a simulator; else the plan's pose before and the gripper's ``held_pose``
+after), and perception's next frame after the hold (port ``objects``, within ``perception_wait_s``) shows no
+object at its old place. Every pick whose trajectory was sent gets a ``PickOutcome`` on port ``outcomes``. A pick
+judged not held whose hand closed on nothing gets the hand opened (port ``gripper``), so the next pick can close.
+When the stall pattern at the end of the close does not match the prediction (the object is not what the plan
+thought: another size, or none), the pick is aborted at once (the thesis's force check, §6.2.1): a stop (port
+``stop``), the hand opened, the arm backed off along the approach line (planner.motion.back_off), reason
+``aborted``.
 
 Parameters: ``ExecutorParams``.
 """
@@ -30,7 +44,8 @@ import msgspec
 from msgs.codec import encode
 from msgs.execution import ExecuteRequest, ExecutionReport
 from msgs.header import Header
-from msgs.robot import ExecutionResult, GripperState, JointState
+from msgs.objects import ObjectList
+from msgs.robot import ExecutionResult, GripperCommand, GripperState, JointState, SimTruth, StopCommand
 from nodes.runtime.node import Node, exit_process, run_node
 from nodes.runtime.params import NodeParams
 
@@ -47,9 +62,21 @@ class ExecutorParams(NodeParams):
     """Seconds to wait for a fresh joint state to plan from before answering ``robot_unavailable``."""
     result_margin_s: Annotated[float, msgspec.Meta(ge=0)] = 3.0
     """Seconds beyond the trajectory's duration to wait for the robot's result."""
+    running_wait_s: Annotated[float, msgspec.Meta(ge=0)] = 10.0
+    """Seconds beyond that to keep waiting while the robot's joint states still show the trajectory running (a
+    physics hand's close lasts until the fingers stall, up to 4 s, however long the plan gave it)."""
+    hold_s: Annotated[float, msgspec.Meta(ge=0)] = 2.0
+    """Seconds to hold the object up after a successful trajectory before judging the pick (the issue's 2 s)."""
+    perception_wait_s: Annotated[float, msgspec.Meta(ge=0)] = 2.0
+    """Seconds after the hold to wait for perception's next frame (then its verdict is ``no_frame``)."""
+    stall_check: bool = True
+    """Compare the fingers' stall pattern at the end of the close with the one predicted for the planned object
+    (robots/physics/stall_pattern.py; catalog objects, sources that report fingers)."""
 
 
 PARAMS = ExecutorParams
+ABORT_OPEN_S = 1.0
+"""After an abort, seconds the hand gets to open before the arm backs off (the Robotiq opens fully in ≈ 1 s)."""
 
 
 def error_report(request: ExecuteRequest | None, reason: str) -> ExecutionReport:
@@ -66,8 +93,11 @@ class RobotView:
         self.joint: JointState | None = None
         self.joint_at = 0.0
         self.gripper: GripperState | None = None
+        self.truth: SimTruth | None = None
         self.results: dict[str, ExecutionResult] = {}
         self.awaited: set[str] = set()
+        self.watched: tuple[str, float] | None = None  # (trajectory id, end of its close segment in s)
+        self.at_close: GripperState | None = None  # the gripper's last state up to the end of the close
 
     def on_joint(self, state: JointState) -> None:
         with self.lock:
@@ -77,6 +107,33 @@ class RobotView:
     def on_gripper(self, state: GripperState) -> None:
         with self.lock:
             self.gripper = state
+            j, w = self.joint, self.watched
+            if w is not None and j is not None and j.trajectory_id == w[0] and j.t <= w[1] + 1e-6:
+                self.at_close = state
+
+    def on_truth(self, truth: SimTruth) -> None:
+        with self.lock:
+            self.truth = truth
+
+    def watch_close(self, trajectory) -> None:
+        """Keep the gripper's state at the end of ``trajectory``'s close segment (for the stall-pattern check)."""
+        close = next((s for s in trajectory.segments if s.name == "close"), None)
+        with self.lock:
+            self.at_close = None
+            self.watched = (trajectory.id, trajectory.points[close.end].t) if close else None
+
+    def wait_close_end(self, deadline: float) -> GripperState | None:
+        """The gripper's state at the end of the watched close, once the joint states show the trajectory past it
+        (the lift began); None when the trajectory ended first or ``deadline`` (monotonic s) passed."""
+        with self.lock:
+            while self.watched is not None:
+                j, (trajectory_id, close_end) = self.joint, self.watched
+                if trajectory_id in self.results or time.monotonic() >= deadline:
+                    return None
+                if j is not None and j.trajectory_id == trajectory_id and j.t > close_end + 1e-6:
+                    return self.at_close
+                self.lock.wait(0.05)
+            return None
 
     def on_result(self, result: ExecutionResult) -> None:
         with self.lock:
@@ -98,9 +155,11 @@ class RobotView:
                 self.lock.wait(min(left, 0.05))
             return self.joint, self.gripper
 
-    def wait_result(self, trajectory_id: str, deadline: float, max_age_s: float) -> tuple[ExecutionResult | None, str]:
-        """The result of ``trajectory_id`` by ``deadline`` (monotonic s), or (None, why not): no result in time, or
-        no joint state for ``max_age_s`` (the robot went away)."""
+    def wait_result(self, trajectory_id: str, deadline: float, max_age_s: float,
+                    running_s: float = 0.0) -> tuple[ExecutionResult | None, str]:
+        """The result of ``trajectory_id`` by ``deadline`` (monotonic s; up to ``running_s`` later while the joint
+        states still show it running), or (None, why not): no result in time, or no joint state for ``max_age_s``
+        (the robot went away)."""
         with self.lock:
             while trajectory_id not in self.results:
                 now = time.monotonic()
@@ -108,16 +167,48 @@ class RobotView:
                     age = now - self.joint_at
                     return None, f"no joint states for {age:.1f} s while trajectory {trajectory_id} ran (the robot " \
                                  "node is gone?)"
-                if now >= deadline:
+                running = self.joint is not None and self.joint.trajectory_id == trajectory_id
+                if now >= deadline + (running_s if running else 0.0):
                     return None, f"no result for trajectory {trajectory_id} in time"
                 self.lock.wait(min(deadline - now, 0.05))
             self.awaited.discard(trajectory_id)
             return self.results.pop(trajectory_id), ""
 
 
+class PerceptionView:
+    """Perception's latest object list and when it came (monotonic s)."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Condition()
+        self.objects: ObjectList | None = None
+        self.at = 0.0
+
+    def on_objects(self, objects: ObjectList) -> None:
+        with self.lock:
+            self.objects, self.at = objects, time.monotonic()
+            self.lock.notify_all()
+
+    def next_after(self, since: float, wait_s: float) -> ObjectList | None:
+        """The first list that came after ``since`` (monotonic s), waiting up to ``wait_s``; None if none came."""
+        deadline = time.monotonic() + wait_s
+        with self.lock:
+            while self.at <= since:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return None
+                self.lock.wait(min(left, 0.05))
+            return self.objects
+
+
 def main_loop(node: Node, params: ExecutorParams) -> None:
     from msgs import keys
     from nodes.approval.gate import open_gate
+    from planner.motion.pick_judgement import (
+        PickEvidence,
+        judge_pick,
+        perception_verdict,
+        stall_check_text,
+    )
     from planner.motion.pick_motion import PickMotionPlanner
     from planner.motion.pick_run import motion_request, plan_motion
     from robots.robot_state import InvalidRobotState, RobotState
@@ -126,7 +217,11 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
     gate = open_gate(params.approval, node)
     planner = PickMotionPlanner()
     view = RobotView()
+    seen_objects = PerceptionView() if cfg.has_input("objects") else None
     trajectory_key, results_key = cfg.output_key("trajectory"), cfg.output_key("results")
+    outcomes_key = cfg.output_key("outcomes") if cfg.outputs.get("outcomes") else ""
+    gripper_key = cfg.output_key("gripper") if cfg.outputs.get("gripper") else ""
+    stop_key = cfg.output_key("stop") if cfg.outputs.get("stop") else ""
     motion_key = cfg.output_key("motion")
     motion_request_key, motion_reply_key = keys.rpc_request(node.ns, motion_key), keys.rpc_reply(node.ns, motion_key)
 
@@ -170,22 +265,112 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
         duration_s = trajectory.points[-1].t
         with view.lock:
             view.awaited.add(trajectory.id)
+        view.watch_close(trajectory)
+        before = _poses_before(view, plan)
         t = time.monotonic()
         node.publish(trajectory_key, trajectory)
-        result, why = view.wait_result(trajectory.id, t + duration_s + params.result_margin_s,
-                                       params.state_timeout_s)
+        expected = _predict_stall(node, plan, gripper) if params.stall_check else None
+        deadline = t + duration_s + params.result_margin_s
+        mismatch = ""
+        if expected is not None and stop_key:
+            # the thesis's force check: the fingers' report at the end of the close against the prediction
+            mismatch = stall_check_text(expected, view.wait_close_end(deadline + params.running_wait_s))
+            mismatch = "" if mismatch == "ok" else mismatch
+            if mismatch:
+                node.publish(stop_key, StopCommand(header=node.header(), by=node.name,
+                                                   why=f"stall pattern mismatch: {mismatch}"))
+                node.count("aborted")
+        result, why = view.wait_result(trajectory.id, deadline, params.state_timeout_s, params.running_wait_s)
         timing["execute"] = (time.monotonic() - t) * 1e3
         sent = dict(trajectory_id=trajectory.id, trajectory=trajectory, start_q=start_q)
         if result is None:
             with view.lock:
                 view.awaited.discard(trajectory.id)
+            outcome_of(plan, trajectory, ExecutionResult(header=node.header(), trajectory_id=trajectory.id,
+                                                         success=False, reason="robot_unavailable", detail=why),
+                       before, expected, hold_s=0.0)
             return report(False, "robot_unavailable", why, **sent)
+        if mismatch and result.reason == "stopped":
+            backed = back_off(trajectory, gripper.mode if gripper else trajectory.gripper_mode)
+            outcome = outcome_of(plan, trajectory, result, before, expected, hold_s=0.0, aborted=mismatch)
+            return report(False, "aborted", outcome.reason + backed, result=result, **sent)
         if not result.success:
+            outcome_of(plan, trajectory, result, before, expected, hold_s=0.0)
             return report(False, result.reason, result.detail, result=result, **sent)
-        if result.held != plan.object:
-            return report(False, "not_held", f"the trajectory ran but the gripper holds {result.held or 'nothing'}",
-                          result=result, **sent)
-        return report(True, "ok", f"picked {result.held}; {motion.detail}", result=result, **sent)
+        t = time.monotonic()
+        node.stopping.wait(params.hold_s)  # the object held up; a stopping node judges what it has
+        outcome = outcome_of(plan, trajectory, result, before, expected, hold_s=params.hold_s)
+        timing["hold"] = (time.monotonic() - t) * 1e3
+        if not outcome.held:
+            return report(False, "not_held", outcome.reason + open_empty_hand(), result=result, **sent)
+        return report(True, "ok", f"{outcome.summary()}; {motion.detail}", result=result, **sent)
+
+    def back_off(trajectory, mode: str) -> str:
+        """After an abort: open the hand, let it open, and back off along the approach line ("" when it did, else
+        why not, as a detail to append)."""
+        from msgs.errors import GloveboxError
+        from planner.motion.back_off import back_off_trajectory
+
+        if gripper_key:
+            node.publish(gripper_key, GripperCommand(header=node.header(), action="open", mode=mode))
+        node.stopping.wait(ABORT_OPEN_S)
+        with view.lock:
+            joint = view.joint
+        try:
+            back = back_off_trajectory(trajectory, list(joint.position), header=node.header())
+        except GloveboxError as exc:
+            return f"; no back-off: {exc}"
+        with view.lock:
+            view.awaited.add(back.id)
+        node.publish(trajectory_key, back)
+        result, why = view.wait_result(back.id, time.monotonic() + back.points[-1].t + params.result_margin_s,
+                                       params.state_timeout_s, params.running_wait_s)
+        if result is None or not result.success:
+            return f"; the back-off failed: {why or f'{result.reason}: {result.detail}'}"
+        return ""
+
+    def open_empty_hand() -> str:
+        """After a pick judged not held: open a hand that closed on nothing, so the next pick can close again
+        (a hand that still holds something keeps it: the next plans are refused with ``holding``)."""
+        with view.lock:
+            gripper = view.gripper
+        if not gripper_key or gripper is None or gripper.held or gripper.opening >= 0.99:
+            return ""
+        node.publish(gripper_key, GripperCommand(header=node.header(), action="open", mode=gripper.mode))
+        node.count("hand_opened")
+        return "; the empty hand opened"
+
+    def outcome_of(plan, trajectory, result: ExecutionResult, before: dict, expected, hold_s: float,
+                   aborted: str = ""):
+        """Judge the pick from what the robot and perception report now, publish its PickOutcome, return it."""
+        with view.lock:
+            gripper, truth, at_close = view.gripper, view.truth, view.at_close
+            view.watched = None
+        target = plan.object
+        if truth is not None:
+            after = {o.name: o.pose for o in truth.objects}
+            slip, contacts = (truth.slip_m, truth.contacts) if truth.held == target else (0.0, [])
+        else:
+            after = {target: gripper.held_pose} if gripper is not None and gripper.held_pose is not None else {}
+            slip, contacts = 0.0, []
+        verdict = ""
+        if seen_objects is not None and result.success and plan.detected is not None:
+            frame = seen_objects.next_after(time.monotonic(), params.perception_wait_s)
+            verdict = perception_verdict(frame.objects if frame is not None else None,
+                                         (plan.detected.position[0], plan.detected.position[1]))
+        stall = aborted or (stall_check_text(expected, at_close) if result.success else "")
+        if aborted:  # the fingers as they stopped on the object, not as the opened hand reports them now
+            gripper = at_close or gripper
+        outcome = judge_pick(PickEvidence(target=target, result=result, gripper=gripper, before=before, after=after,
+                                          slip_m=slip, contacts=contacts, stall_check=stall, perception=verdict,
+                                          hold_s=hold_s, source=_source_of(truth, gripper), aborted=bool(aborted)),
+                             header=node.header(parent=trajectory.id), plan_id=plan.header.id,
+                             trajectory_id=trajectory.id)
+        if outcomes_key:
+            node.publish(outcomes_key, outcome)
+        node.count("held" if outcome.held else "not_held_judged")
+        node.log.info("%s", outcome.summary())
+        return outcome
 
     def publish_report(request: ExecuteRequest, reply: ExecutionReport) -> None:
         node.publish(results_key, reply)
@@ -193,10 +378,50 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
     node.subscribe(cfg.input_key("joint_states"), JointState, view.on_joint, latest_only=True)
     node.subscribe(cfg.input_key("gripper_state"), GripperState, view.on_gripper, latest_only=True)
     node.subscribe(cfg.input_key("result"), ExecutionResult, view.on_result)
+    if cfg.has_input("sim_truth"):
+        node.subscribe(cfg.input_key("sim_truth"), SimTruth, view.on_truth, latest_only=True)
+    if seen_objects is not None:
+        node.subscribe(cfg.input_key("objects"), ObjectList, seen_objects.on_objects, latest_only=True)
     node.serve(cfg.serve_key("pick"), ExecuteRequest, handle, error_report, publish_report)
     node.log.info("approval %s", params.approval)
     node.ready()
     node.wait()
+
+
+def _poses_before(view: RobotView, plan) -> dict:
+    """The objects' poses before the pick: the robot's SimTruth when it gives one, else the plan's pose of the
+    target (perception's base centre)."""
+    from msgs.geometry import Pose
+
+    with view.lock:
+        truth = view.truth
+    if truth is not None:
+        return {o.name: o.pose for o in truth.objects}
+    if plan.detected is None:
+        return {}
+    return {plan.object: Pose(tuple(float(v) for v in plan.detected.position), (0.0, 0.0, 0.0, 1.0))}
+
+
+def _predict_stall(node: Node, plan, gripper: GripperState | None):
+    """The stall pattern predicted for ``plan`` (None when the source reports no fingers or the object is not in
+    the catalog: nothing to check)."""
+    if gripper is None or not gripper.object_detected:
+        return None
+    from msgs.errors import GloveboxError
+    from robots.physics.stall_pattern import expected_for_plan
+
+    try:
+        return expected_for_plan(plan)
+    except GloveboxError as exc:
+        node.log.info("no stall-pattern check for %s: %s", plan.object, exc)
+        return None
+
+
+def _source_of(truth: SimTruth | None, gripper: GripperState | None) -> str:
+    """Which kind of robot ran the pick, from what it reports: fingers and truth (physics), truth (kinematic)."""
+    if truth is None:
+        return "real"
+    return "physics" if gripper is not None and gripper.object_detected else "kinematic"
 
 
 def main(argv: list[str] | None = None) -> int:
