@@ -4,8 +4,9 @@ plans, and plan / approve / reject / stop, for a person supervising the pipeline
 Inputs (each optional; the pipeline file maps them): ``depth`` (the cloud), ``objects``, ``plans``
 (planner/plans), ``proposals`` / ``approvals`` / ``rejections`` (their arrival refreshes the list),
 ``joint_states`` (the arm, the progress), ``trajectory`` (a trajectory's duration, for the progress),
-``robot_results`` (robot/result) and ``results`` (the executor's reports, ``executor/results``: decoded
-field by field, so the console needs no schema of the executor's). Outputs: ``approvals``, ``rejections``,
+``robot_results`` (robot/result), ``results`` (the executor's reports, ``executor/results``: decoded
+field by field, so the console needs no schema of the executor's) and ``outcomes`` (``pick/outcome``: held or not
+after the lift and the hold, and why). Outputs: ``approvals``, ``rejections``,
 ``stop`` (robot/stop), ``plan`` (operator/plan). Calls: ``list`` (the proposals service; asked every
 ``list_period_s`` and after each message that changes it). The buttons act as identity ``by``
 (default ``operator:console``). Parameters: ``ConsoleParams``.
@@ -58,6 +59,7 @@ def main_loop(node: Node, params: ConsoleParams) -> None:
     from msgs.header import Header
     from msgs.objects import ObjectList
     from msgs.operator import Approval, PlanCommand, PlanRejection, Proposal, ProposalList, ProposalListRequest
+    from msgs.pick_outcome import PickOutcome
     from msgs.robot import ExecutionResult, JointState, JointTrajectory
     from nodes.clients.operator_client import OperatorClient, OperatorRefused
     from nodes.console_page import ConsolePage, ConsoleView
@@ -156,6 +158,11 @@ def main_loop(node: Node, params: ConsoleParams) -> None:
                               + (f", {total / 1000:.1f} s" if isinstance(total, int | float) else ""))
             bump("execution")
 
+    def on_outcome(outcome: PickOutcome) -> None:
+        with lock:
+            view.outcome = f"outcome: {outcome.summary()}"
+            bump("execution")
+
     def refresh_list() -> None:
         try:
             answer = node.call(cfg.call_key("list"), ProposalListRequest(header=Header()), ProposalList, 2.0)
@@ -211,7 +218,8 @@ def main_loop(node: Node, params: ConsoleParams) -> None:
     subscriptions = (("objects", ObjectList, on_objects, True), ("plans", GraspPlan, on_plan, False),
                      ("depth", DepthImage, on_depth, True), ("joint_states", JointState, on_joints, True),
                      ("trajectory", JointTrajectory, on_trajectory, False),
-                     ("robot_results", ExecutionResult, on_robot_result, False))
+                     ("robot_results", ExecutionResult, on_robot_result, False),
+                     ("outcomes", PickOutcome, on_outcome, False))
     for port, kind, handler, latest in subscriptions:
         if cfg.has_input(port):
             node.subscribe(cfg.input_key(port), kind, handler, latest_only=latest)

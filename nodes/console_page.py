@@ -6,7 +6,8 @@ with its label and confidence; the proposed approach (blue) and grasp (red) arro
 the TCP's +x as in the Foxglove view; the arm as a line through its link origins at the joint states) and the
 panel (the objects with their plan or the reason there is none; the proposals; plan / approve / reject / stop;
 the execution's progress and outcome). ``render(view)`` sends what changed since the last call; the HTML blocks
-carry element ids (``gb-objects``, ``gb-proposals``, ``gb-execution``, ``gb-action``, ``gb-status``) so a test
+carry element ids (``gb-objects``, ``gb-proposals``, ``gb-execution``, ``gb-outcome``, ``gb-action``,
+``gb-status``) so a test
 or a person's script can read them.
 """
 
@@ -49,6 +50,7 @@ class ConsoleView:
     arm_label: str = ""  # e.g. "arm at home (no joint states yet)"
     arm_version: int = 0
     execution: str = "nothing running"
+    outcome: str = ""  # the last pick's outcome after the hold (PickOutcome.summary()), "" before the first
     progress_pct: float = 0.0
     execution_version: int = 0
     action: str = ""  # the last button's outcome
@@ -141,6 +143,7 @@ class ConsolePage:
         gui.add_markdown("**Execution**")
         self.progress = gui.add_progress_bar(0.0)
         self.execution = gui.add_html("<div id='gb-execution' style='font-size:0.8em'>nothing running</div>")
+        self.outcome = gui.add_html("<div id='gb-outcome' style='font-size:0.8em'></div>")
         self.action = gui.add_html("<div id='gb-action' style='font-size:0.8em'></div>")
         self._drawn: dict[str, int] = {}
         self._scene_names: set[str] = set()
@@ -206,6 +209,8 @@ class ConsolePage:
             n += self._set_html(self.execution, "execution",
                                 f"<div id='gb-execution' style='font-size:0.8em'>{html.escape(view.execution)}</div>")
             self.progress.value = float(view.progress_pct)
+            outcome = f"<div id='gb-outcome' style='font-size:0.8em'><b>{html.escape(view.outcome)}</b></div>"
+            n += self._set_html(self.outcome, "outcome", outcome)
         return n
 
     @staticmethod

@@ -2,7 +2,8 @@
 by ``selenium``) loads the page of a running pipeline under the operator policy, reads the object list, counts
 the page's updates (changes of its status line, seen in the page) while the pipeline runs, clicks Approve (the
 Approval is seen on Zenoh, the page shows it), clicks Stop while the arm moves (a StopCommand is seen, the joint
-states on Zenoh stop changing, the page says stopped), then approves the next proposal and sees it picked.
+states on Zenoh stop changing, the page says stopped), then approves the next proposal and sees it picked and
+its outcome after the hold (held, lifted).
 
 ``GLOVEBOX_CONSOLE_SCREENSHOT=docs/console.png`` also saves the screenshot there (how docs/console.png is made).
 """
@@ -151,6 +152,7 @@ def test_console_in_chromium_lists_approves_stops_mid_motion_and_shows_the_pick(
         assert (stop.by, stop.why) == ("operator:console", "console stop")
         assert wait_until(lambda: "stop sent as operator:console" in text_of(browser, "gb-action"), 10)
         assert wait_until(lambda: "stopped" in text_of(browser, "gb-execution"), 20), text_of(browser, "gb-execution")
+        time.sleep(max(0.0, stop_heard + 1.0 - time.monotonic()))  # half a second of joint states after the halt
         with lock:
             during = [q for t, q, tid in joints if moving_at <= t < stop_heard and tid]
             after = [(q, tid) for t, q, tid in joints if t > stop_heard + 0.5]
@@ -167,6 +169,9 @@ def test_console_in_chromium_lists_approves_stops_mid_motion_and_shows_the_pick(
         assert wait_until(second_approval, 10), text_of(browser, "gb-action")
         assert wait_until(lambda: ": picked" in text_of(browser, "gb-execution"), 120), \
             (text_of(browser, "gb-execution"), launch.text[-3000:])
+        # ...and, after the hold, the pick's outcome (the executor's PickOutcome on pick/outcome)
+        assert wait_until(lambda: "outcome: held small_can: lifted" in text_of(browser, "gb-outcome"), 30), \
+            text_of(browser, "gb-outcome")
 
         # the client's notice that WebGL runs in software (headless, no GPU) would hide part of the scene
         browser.execute_script("document.querySelectorAll('.mantine-Notification-closeButton')"
