@@ -33,7 +33,7 @@ import math
 import numpy as np
 
 from perception.pose import top_box
-from perception.primitives import min_area_rectangle
+from perception.primitives import min_area_rectangle, quantile_linear
 from robots.catalog import CatalogObject, Part
 
 ABS_TOL_M = 0.005
@@ -92,8 +92,8 @@ def top_face_sides(xy: np.ndarray, h: np.ndarray, top_m: float) -> tuple[float, 
     c, s = math.cos(angle), math.sin(angle)
     u = pts @ np.array([c, s])
     v = pts @ np.array([-s, c])
-    a = float(np.subtract(*np.percentile(u, [98, 2])))
-    b = float(np.subtract(*np.percentile(v, [98, 2])))
+    a = quantile_linear(u, 0.98) - quantile_linear(u, 0.02)
+    b = quantile_linear(v, 0.98) - quantile_linear(v, 0.02)
     return max(a, b), min(a, b)
 
 

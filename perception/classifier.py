@@ -31,6 +31,7 @@ import numpy as np
 
 from msgs.errors import GloveboxError
 from perception.features import SCALAR_NAMES, ClusterFeatures, chi2_distance
+from perception.fit_kernels import chi2_nearest, row_totals
 
 DEFAULT_MODEL_PATH = Path(__file__).with_name("model.npz")
 SIGMA_FLOOR = np.array([0.004, 0.005, 0.005, 0.004, 0.002, 0.005, 0.03, 0.03, 0.03, 0.03, 0.03])
@@ -65,6 +66,12 @@ class ObjectModels:
         self.tau, self.chi2_max, self.z_max = float(tau), float(chi2_max), float(z_max)
         self._views_of = [np.flatnonzero(self.view_label == c) for c in range(len(self.labels))]
         self._comps_of = [np.flatnonzero(self.comp_class == c) for c in range(len(self.labels))]
+        self._log_sigma_sum = np.sum(np.log(self.sigma), axis=1)
+        # the views grouped by class (rows starts[c]:starts[c + 1]) for ``fit_kernels.chi2_nearest``
+        self._view_order = np.concatenate(self._views_of).astype(np.int64)
+        self._view_starts = np.concatenate([[0], np.cumsum([len(v) for v in self._views_of])]).astype(np.int64)
+        self._views_grouped = np.ascontiguousarray(self.view_cph[self._view_order])
+        self._view_totals = row_totals(self._views_grouped)
 
     @classmethod
     def train(cls, labels: list[str], samples: list[tuple[int, ClusterFeatures, float]],
@@ -131,35 +138,48 @@ class ObjectModels:
             raise GloveboxError(f"model {path}: cannot read ({exc}); run `glovebox train`") from exc
 
     def identify(self, f: ClusterFeatures) -> Identification:
-        zc = (f.scalars[None, :] - self.mean) / self.sigma
+        """The identification of one cluster's features (``identify_many`` of one)."""
+        return self.identify_many([f])[0]
+
+    def identify_many(self, features: list[ClusterFeatures]) -> list[Identification]:
+        """The identification of each cluster's features (module docstring). The shape model is evaluated
+        for all clusters at once (one (clusters, components, features) array) and the χ² nearest views of
+        each cluster's contenders in one compiled call (``fit_kernels.chi2_nearest``): a frame's clusters
+        cost a few array operations, not a few per cluster."""
+        if not features:
+            return []
+        scal = np.array([f.scalars for f in features], dtype=np.float64)
+        zc = (scal[:, None, :] - self.mean[None]) / self.sigma[None]
         # height is Gaussian: the top of an object is almost always seen, so it is not heavy-tailed
-        comp = (-0.5 * (NU + 1) * np.sum(np.log1p(zc[:, 1:] ** 2 / NU), axis=1) - 0.5 * zc[:, 0] ** 2
-                - np.sum(np.log(self.sigma), axis=1) + self.comp_logw)
-        # per class: log Σ exp over its components (max-shifted), all classes in one pass
-        top = np.full(len(self.labels), -np.inf)
-        np.maximum.at(top, self.comp_class, comp)
-        shape = top + np.log(np.bincount(self.comp_class, weights=np.exp(comp - top[self.comp_class]),
-                                         minlength=len(self.labels)))
-        # χ² only for classes the shape model leaves in the running (saves most of the cost)
-        contenders = np.flatnonzero(shape >= shape.max() - PREFILTER)
-        chi = np.full(len(self.labels), np.inf)
-        best_view = np.zeros(len(self.labels), dtype=np.int64)
-        for c in contenders:
-            idx = self._views_of[c]
-            dc = chi2_distance(f.cph, self.view_cph[idx])
-            k = min(K_NEAREST, len(dc))
-            part = np.argpartition(dc, k - 1)[:k]
-            chi[c] = dc[part].mean()
-            best_view[c] = idx[part[np.argmin(dc[part])]]
-        score = shape - chi / self.tau
-        best = int(np.argmax(score))
-        p = np.exp(score - score.max())
-        p /= p.sum()
-        scores = {lab: float(s) for lab, s in zip(self.labels, score, strict=True)}
-        mine = self._comps_of[best]
-        z_rms = float(np.sqrt(np.mean(zc[mine[np.argmax(comp[mine])]] ** 2)))
-        chi2_ratio = float(chi[best] / self.chi2_max) if self.chi2_max > 0 else 0.0
-        if z_rms > self.z_max or chi[best] > self.chi2_max:
-            return Identification("unknown", float(1.0 - p[best]), 0.0, scores, z_rms, chi2_ratio)
-        return Identification(self.labels[best], float(p[best]), float(self.view_yaw[best_view[best]]), scores,
-                              z_rms, chi2_ratio)
+        comp = (-0.5 * (NU + 1) * np.sum(np.log1p(zc[:, :, 1:] ** 2 / NU), axis=2) - 0.5 * zc[:, :, 0] ** 2
+                - self._log_sigma_sum + self.comp_logw)
+        # per class: log Σ exp over its components (max-shifted)
+        top = np.column_stack([comp[:, idx].max(axis=1) if len(idx) else np.full(len(comp), -np.inf)
+                               for idx in self._comps_of])
+        with np.errstate(divide="ignore", invalid="ignore"):  # a class without components scores -inf
+            shape = top + np.log(np.column_stack([np.exp(comp[:, idx] - top[:, [c]]).sum(axis=1)
+                                                  for c, idx in enumerate(self._comps_of)]))
+        out = []
+        for m, f in enumerate(features):
+            # χ² only for classes the shape model leaves in the running (saves most of the cost)
+            contenders = np.flatnonzero(shape[m] >= shape[m].max() - PREFILTER)
+            chi = np.full(len(self.labels), np.inf)
+            best_view = np.zeros(len(self.labels), dtype=np.int64)
+            mean_k, row = chi2_nearest(np.ascontiguousarray(f.cph, dtype=np.float32), self._views_grouped,
+                                       self._view_totals, self._view_starts, contenders, K_NEAREST)
+            chi[contenders] = mean_k
+            best_view[contenders] = self._view_order[row]
+            score = shape[m] - chi / self.tau
+            best = int(np.argmax(score))
+            p = np.exp(score - score.max())
+            p /= p.sum()
+            scores = {lab: float(s) for lab, s in zip(self.labels, score, strict=True)}
+            mine = self._comps_of[best]
+            z_rms = float(np.sqrt(np.mean(zc[m, mine[np.argmax(comp[m, mine])]] ** 2)))
+            chi2_ratio = float(chi[best] / self.chi2_max) if self.chi2_max > 0 else 0.0
+            if z_rms > self.z_max or chi[best] > self.chi2_max:
+                out.append(Identification("unknown", float(1.0 - p[best]), 0.0, scores, z_rms, chi2_ratio))
+            else:
+                out.append(Identification(self.labels[best], float(p[best]), float(self.view_yaw[best_view[best]]),
+                                          scores, z_rms, chi2_ratio))
+        return out

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from perception.fit_kernels import chi2_rows, near_half_circle_fit, view_histogram
+from perception.fit_kernels import band_circles, chi2_rows, near_half_circle_fit, view_histogram
 from perception.primitives import fit_circle
 
 SLICES = 5
@@ -78,10 +78,12 @@ def cluster_features(xy: np.ndarray, h: np.ndarray, view_xy: np.ndarray) -> Clus
     box_q = (lo + hi) / 2
     box_centre = rot.T @ box_q
 
-    band = (h > 0.25 * height) & (h < 0.75 * height)
-    side = near_half_circle(xy[band], view_xy) if band.sum() >= 8 else (centroid, 0.0, 0.0)
-    top = h > height - 0.012
-    top_c = fit_circle(xy[top]) if top.sum() >= 8 else (centroid, 0.0, 0.0)
+    # both band circles in one compiled call (``fit_kernels.band_circles``): the side band's on the
+    # camera-facing half, the top band's over all of it
+    s_ok, scx, scy, sr, srms, t_ok, tcx, tcy, tr, trms = band_circles(xy, h, height, float(view_xy[0]),
+                                                                      float(view_xy[1]), MAX_FIT_POINTS)
+    side = (np.array([scx, scy]), float(sr), float(srms)) if s_ok else (centroid, 0.0, 0.0)
+    top_c = (np.array([tcx, tcy]), float(tr), float(trms)) if t_ok else (centroid, 0.0, 0.0)
     profile = cph.reshape(SLICES, SECTORS).sum(axis=1)
     extents = np.array([hi[0] - lo[0], hi[1] - lo[1], height])
     # a flat face fits a circle of any large radius: clip so box faces give one consistent value

@@ -192,6 +192,9 @@ def warm_up() -> None:
     chi2_rows(np.ones(3, dtype=np.float32), np.ones((2, 3), dtype=np.float32))
     view_histogram(np.ascontiguousarray(xy), np.ones(4), 0.5, 5, 72)
     height_map(np.ascontiguousarray(xy), np.ones(4), 0.005)
+    band_circles(np.ascontiguousarray(xy), np.ones(4), 1.0, 3.0, 0.0, 800)
+    views = np.ones((2, 3), dtype=np.float32)
+    chi2_nearest(np.ones(3, dtype=np.float32), views, row_totals(views), np.array([0, 2]), np.array([0]), 3)
 
 
 @njit(cache=True)
@@ -277,6 +280,16 @@ def _nearest_rank(a, q):
 
 
 @njit(cache=True)
+def _nearest_ranks(a, q_lo, q_hi):
+    """The q_lo- and q_hi-quantiles of ``a`` by nearest rank, from one partition (the same values as two
+    ``_nearest_rank`` calls at half the cost)."""
+    i = int(round(q_lo * (len(a) - 1)))
+    j = int(round(q_hi * (len(a) - 1)))
+    p = np.partition(a, np.array([i, j]))
+    return p[i], p[j]
+
+
+@njit(cache=True)
 def view_histogram(xy, h, azimuth, slices, sectors):
     """The CPH of ``perception.features.cluster_features`` in one pass: view-frame coordinates
     q = R(azimuth) p, the 1 %/99 % quantile box of q and the 99 % height H; each point's sector
@@ -292,8 +305,8 @@ def view_histogram(xy, h, azimuth, slices, sectors):
     for k in range(n):
         qa[k] = c * xy[k, 0] + s * xy[k, 1]
         qb[k] = -s * xy[k, 0] + c * xy[k, 1]
-    lo0, lo1 = _nearest_rank(qa, 0.01), _nearest_rank(qb, 0.01)
-    hi0, hi1 = _nearest_rank(qa, 0.99), _nearest_rank(qb, 0.99)
+    lo0, hi0 = _nearest_ranks(qa, 0.01, 0.99)
+    lo1, hi1 = _nearest_ranks(qb, 0.01, 0.99)
     height = float(_nearest_rank(h, 0.99))
     b0 = (lo0 + hi0) / 2
     b1 = (lo1 + hi1) / 2
@@ -337,3 +350,95 @@ def nearest_gap(xy, a_idx, b_idx, bound):
                 best2 = d2
                 found = True
     return math.sqrt(best2) if found else np.inf
+
+
+@njit(cache=True)
+def band_circles(xy, h, height, view_x, view_y, max_points):
+    """The two circles of ``perception.features.cluster_features`` in one call: the side band (0.25 H < h
+    < 0.75 H) through ``near_half_circle_fit`` (camera-facing half, <= ``max_points``) and the top band
+    (h > H - 12 mm) through ``circle_fit``, each only with >= 8 points. ``xy`` (N, 2) float64, ``h`` (N,).
+    Returns (side ok, cx, cy, r, rms, top ok, cx, cy, r, rms)."""
+    n = xy.shape[0]
+    n_side = 0
+    n_top = 0
+    for k in range(n):
+        if h[k] > 0.25 * height and h[k] < 0.75 * height:
+            n_side += 1
+        if h[k] > height - 0.012:
+            n_top += 1
+    side = np.empty((n_side, 2))
+    top = np.empty((n_top, 2))
+    a = 0
+    b = 0
+    for k in range(n):
+        if h[k] > 0.25 * height and h[k] < 0.75 * height:
+            side[a, 0] = xy[k, 0]
+            side[a, 1] = xy[k, 1]
+            a += 1
+        if h[k] > height - 0.012:
+            top[b, 0] = xy[k, 0]
+            top[b, 1] = xy[k, 1]
+            b += 1
+    s_cx = s_cy = s_r = s_rms = 0.0
+    t_cx = t_cy = t_r = t_rms = 0.0
+    if n_side >= 8:
+        s_cx, s_cy, s_r, s_rms = near_half_circle_fit(side, view_x, view_y, max_points)
+    if n_top >= 8:
+        t_cx, t_cy, t_r, t_rms, _ = circle_fit(top, 5)
+    return n_side >= 8, s_cx, s_cy, s_r, s_rms, n_top >= 8, t_cx, t_cy, t_r, t_rms
+
+
+@njit(cache=True)
+def row_totals(b):
+    """Σ_i b_ki per row of ``b`` (K, M), float64 sums in the order ``chi2_rows`` takes them."""
+    k, m = b.shape
+    out = np.zeros(k)
+    for j in range(k):
+        total = 0.0
+        for i in range(m):
+            total += b[j, i]
+        out[j] = total
+    return out
+
+
+@njit(cache=True)
+def chi2_nearest(a, views, totals, starts, classes, k):
+    """For each class c of ``classes``: the mean of the ``k`` smallest χ² distances (``chi2_rows``) from
+    ``a`` (M,) to its views, rows starts[c]:starts[c + 1] of ``views`` (views grouped by class; ``totals``
+    their ``row_totals``), and the row of the nearest. Returns (mean χ² (len(classes),), nearest row)."""
+    nz = np.flatnonzero(a > 0)
+    out = np.empty(classes.shape[0])
+    nearest = np.empty(classes.shape[0], dtype=np.int64)
+    for ci in range(classes.shape[0]):
+        c = classes[ci]
+        s0, s1 = starts[c], starts[c + 1]
+        kk = min(k, s1 - s0)
+        if kk <= 0:  # a class without views
+            out[ci] = np.inf
+            nearest[ci] = -1
+            continue
+        small = np.full(kk, np.inf)
+        rows = np.full(kk, -1, dtype=np.int64)
+        for j in range(s0, s1):
+            total = totals[j]
+            s = 0.0
+            for i in nz:
+                t = a[i] + views[j, i]
+                d = a[i] - views[j, i]
+                s += d * d / t
+                total -= views[j, i]
+            dist = 0.5 * (s + total)
+            if dist < small[kk - 1]:  # insert into the sorted k smallest
+                m = kk - 1
+                while m > 0 and small[m - 1] > dist:
+                    small[m] = small[m - 1]
+                    rows[m] = rows[m - 1]
+                    m -= 1
+                small[m] = dist
+                rows[m] = j
+        total_k = 0.0
+        for m in range(kk):
+            total_k += small[m]
+        out[ci] = total_k / kk
+        nearest[ci] = rows[0]
+    return out, nearest

@@ -34,11 +34,11 @@ def identify_clusters(clusters: list[Cluster], view_xy: np.ndarray, models: Obje
     ``min_confidence`` the object is unknown (confidence 1 − that probability).
     Laps ``features``, ``identify`` and ``pose`` on ``timer``."""
     objects = []
-    for c in clusters:
-        f = cluster_features(c.xy, c.h, view_xy)
-        timer.lap("features")
-        ident = models.identify(f) if identify else None
-        timer.lap("identify")
+    features = [cluster_features(c.xy, c.h, view_xy) for c in clusters]
+    timer.lap("features")
+    idents = models.identify_many(features) if identify else [None] * len(clusters)
+    timer.lap("identify")
+    for c, f, ident in zip(clusters, features, idents, strict=True):
         if ident is not None and ident.label != "unknown" and calibration is not None:
             ident.confidence = calibration.label_probability(ident.confidence, ident.z_rms, ident.chi2_ratio)
         if ident is not None and ident.label != "unknown" and ident.confidence < min_confidence:

@@ -23,6 +23,23 @@ def quantile(a: np.ndarray, q: float) -> float:
     return float(np.partition(a, i)[i])
 
 
+def quantile_linear(a: np.ndarray, q: float) -> float:
+    """``np.quantile(a, q)`` (linear interpolation between the order statistics at floor and ceil of
+    q·(n - 1), numpy's formula to the bit) from one two-element partition: the same value at a fraction
+    of ``np.quantile``'s fixed cost, which dominates on the few thousand points of a cluster."""
+    n = len(a)
+    if n == 0:
+        raise ValueError("quantile of an empty array")
+    v = (n - 1) * q
+    i = int(np.floor(v))
+    j = min(i + 1, n - 1)
+    part = np.partition(a, [i, j] if j != i else i)
+    lo, hi = float(part[i]), float(part[j])
+    t = v - i
+    d = hi - lo
+    return hi - d * (1 - t) if t >= 0.5 else lo + d * t
+
+
 def fit_plane_lsq(points: np.ndarray) -> tuple[np.ndarray, float]:
     """Least-squares plane n·p + d = 0: unit n = the smallest singular vector of the centred points, taken
     as the eigenvector of the smallest eigenvalue of their 3x3 scatter matrix Σ (p - c)(p - c)ᵀ (the same

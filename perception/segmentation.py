@@ -26,7 +26,7 @@ from scipy import ndimage
 
 from perception.features import near_half_circle
 from perception.fit_kernels import nearest_gap
-from perception.primitives import fit_circle, quantile
+from perception.primitives import fit_circle, quantile, quantile_linear
 
 #: Components with fewer points than this are candidates for the fragment and inside-circle merges.
 FRAGMENT_POINTS = 400
@@ -239,7 +239,8 @@ def _merge_inside_circles(members: dict[int, np.ndarray], xy: np.ndarray, h: np.
             continue
         # a round object of radius r shows a silhouette about 2r wide across the line of sight
         across = np.array([-(c - view_xy)[1], (c - view_xy)[0]]) / max(np.linalg.norm(c - view_xy), 1e-9)
-        width = np.ptp(np.percentile(xy[idx] @ across, [1, 99]))
+        spread = xy[idx] @ across
+        width = quantile_linear(spread, 0.99) - quantile_linear(spread, 0.01)
         if not 1.7 * r <= width <= 2.3 * r:
             continue
         for b in keys:

@@ -39,6 +39,7 @@ import numpy as np
 from scipy import ndimage
 
 from perception.fit_kernels import height_map
+from perception.primitives import quantile_linear
 from perception.segmentation import Cluster
 
 FACE_BAND_M = 0.006
@@ -58,7 +59,7 @@ def split_stacked(xy: np.ndarray, h: np.ndarray, cell_m: float = 0.005) -> tuple
     is one object resting on another (module docstring), else None."""
     if len(h) < 2 * MIN_PART_POINTS:
         return None
-    top = float(np.quantile(h, 0.99))
+    top = quantile_linear(h, 0.99)
     if top - MIN_ABOVE_M <= MIN_FACE_H_M:
         return None
     h_top, flat, s0, s1 = height_map(np.ascontiguousarray(xy, dtype=np.float64),
@@ -87,7 +88,7 @@ def split_stacked(xy: np.ndarray, h: np.ndarray, cell_m: float = 0.005) -> tuple
     least = max(MIN_PART_POINTS, MIN_PART_FRACTION * len(h))
     if len(upper) < least or len(lower) < least:
         return None
-    if np.quantile(h[lower], 0.02) >= 0.5 * h_s:
+    if quantile_linear(h[lower], 0.02) >= 0.5 * h_s:
         return None
     # the lower object's footprint from its bare points: those in cells nothing higher covers (the upper
     # object's own bottom edge, up to FACE_BAND_M below the cut, stands in cells it tops)

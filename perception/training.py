@@ -67,6 +67,9 @@ class _NoModels:
     def identify(self, f):  # pragma: no cover - never called by training
         raise RuntimeError("no models while training")
 
+    def identify_many(self, features):  # pragma: no cover - never called by training
+        raise RuntimeError("no models while training")
+
 
 #: Scene seeds of the confidence calibration's fitting set and of its held-out evaluation set (the
 #: identification benchmark uses 0.., training the models 1000..).
