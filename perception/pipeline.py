@@ -42,12 +42,14 @@ from msgs.geometry import Pose
 from msgs.header import Header
 from msgs.objects import DetectedObject, ObjectList
 from perception.classifier import ObjectModels
+from perception.cloud_kernels import finite_rows, plane_frame_split
+from perception.cloud_kernels import warm_up as warm_up_cloud_kernels
 from perception.confidence import ConfidenceCalibration, calibration_path_for
 from perception.depth_backprojection import DepthRays, backproject_depth
 from perception.fit_kernels import warm_up
 from perception.identification import identify_clusters
 from perception.refill import refill_clusters
-from perception.segmentation import Cluster, OccupancyGrid, segment
+from perception.segmentation import MAX_HEIGHT_M, Cluster, OccupancyGrid, segment
 from perception.split_stacked import split_stacked_clusters
 from perception.stage_timer import StageTimer
 from perception.support_plane import find_support_plane, floor_plane, plane_frame, support_extent, support_plane
@@ -106,6 +108,7 @@ class Perception:
             self.calibration = None
         self._rays = DepthRays()
         warm_up()  # numba compile / cache load of the fit kernels here, not in the first frame
+        warm_up_cloud_kernels()
 
     # ---- depth frames (known camera pose) ----------------------------------------------------
     def from_depth(self, depth_mm: np.ndarray, intrinsics: CameraIntrinsics, camera_pose: Pose,
@@ -197,8 +200,10 @@ class Perception:
             pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
         except (ValueError, TypeError) as exc:
             return [], frame, f"bad point cloud: {exc}"
-        finite = np.flatnonzero(np.all(np.isfinite(pts), axis=1))
-        pts = pts[finite]
+        pts = np.ascontiguousarray(pts)
+        finite = finite_rows(pts)
+        if len(finite) < len(pts):
+            pts = pts[finite]
         timer.lap("backproject")
         if len(pts) < 100:
             return [], frame, f"too few finite points ({len(pts)})"
@@ -208,12 +213,14 @@ class Perception:
         if plane is None:
             return [], frame, reason
         frame = plane_frame(*plane)
-        local = (pts - frame[:, 3]) @ frame[:, :3]
-        _, clusters = self.segment(local[:, :2], local[:, 2], ((sensor - frame[:, 3]) @ frame[:, :3])[:2])
+        # in the plane frame, in one compiled pass: what stands on the plane (what segment keeps: the same
+        # clusters as segmenting every point) and the plane's own points (within 1 cm)
+        above, above_xy, above_h, plane_xy = plane_frame_split(pts, frame, self.min_height_m, MAX_HEIGHT_M, 0.01)
+        _, clusters = self.segment(above_xy, above_h, ((sensor - frame[:, 3]) @ frame[:, :3])[:2])
         clusters = split_stacked_clusters(clusters, self.cell_m, keep_index=True)
         if clusters:
             # objects stand on the plane's own extent, not on surfaces beyond its edge (far shelves)
-            inside = support_extent(local[np.abs(local[:, 2]) < 0.01, :2])
+            inside = support_extent(plane_xy)
             off = [c for c in clusters if inside(c.xy).mean() < 0.5]
             clusters = [c for c in clusters if inside(c.xy).mean() >= 0.5]
             if off and not clusters:
@@ -221,7 +228,7 @@ class Perception:
                 return [], frame, f"no objects on the support plane ({len(off)} clusters beyond its edge)"
         timer.lap("cluster")
         for c in clusters:
-            c.index = finite[c.index]
+            c.index = finite[above[c.index]]
         if not clusters:
             return [], frame, "no objects above the support plane"
         return clusters, frame, ""

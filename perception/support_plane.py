@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from perception.cloud_kernels import inlier_scatter, occupancy, plane_statistics
 from perception.primitives import ransac_plane
 
 #: Floor candidates lie within this distance (metres) of the expected floor height.
@@ -68,8 +69,6 @@ def support_plane(points: np.ndarray, threshold_m: float = 0.01, seed: int = 0,
     itself, which holds less than that, has the rest of the object behind it, or is smaller than the rest."""
     import open3d as o3d
 
-    from perception.primitives import fit_plane_lsq
-
     n_all = len(points)
     if n_all < 50:
         return None, f"no support plane: {n_all} points"
@@ -87,31 +86,40 @@ def support_plane(points: np.ndarray, threshold_m: float = 0.01, seed: int = 0,
     if len(inliers) < 3 or norm == 0:
         return None, "no support plane: RANSAC found no plane"
     n, dd = n / norm, dd / norm
+    points = np.ascontiguousarray(points, dtype=np.float64)
     if n_all > RANSAC_MAX_POINTS:
-        on = np.abs(points @ n + dd) < threshold_m
-        if on.sum() >= 3:
-            n2, d2 = fit_plane_lsq(points[on])
+        # least squares on every inlier (``fit_plane_lsq``'s scatter matrix, summed in one compiled pass)
+        count, centroid, scatter = inlier_scatter(points, np.ascontiguousarray(n, dtype=np.float64), float(dd),
+                                                  threshold_m)
+        if count >= 3:
+            n2 = np.linalg.eigh(scatter)[1][:, 0]
+            d2 = float(-n2 @ centroid)
             if n2 @ n < 0:
                 n2, d2 = -n2, -d2
             n, dd = n2, float(d2)
     s = np.zeros(3) if sensor_m is None else np.asarray(sensor_m, dtype=float)
     if n @ s + dd < 0:
         n, dd = -n, -dd
-    dist = points @ n + dd
-    on = np.abs(dist) < threshold_m
-    share = float(on.mean())
+    n = np.ascontiguousarray(n, dtype=np.float64)
+    frame = plane_frame(n, dd)
+    # inliers, points beneath, and the cells of the inliers and of what stands on the plane, in one pass
+    n_on, n_below, on_cells, above_cells = plane_statistics(points, n, float(dd), threshold_m, 0.012, 0.02, frame,
+                                                            EXTENT_CELL_M)
+    share = n_on / n_all
     if share < MIN_SUPPORT_SHARE:
         return None, (f"no support plane: the largest plane holds {100 * share:.0f} % of the {n_all} points "
                       f"(a support plane holds at least {100 * MIN_SUPPORT_SHARE:.0f} %)")
-    below = float(np.mean(dist < -0.02))
+    below = n_below / n_all
     if below >= share:
         return None, (f"no support plane: the largest plane holds {100 * share:.0f} % of the {n_all} points and "
                       f"{100 * below:.0f} % lie beneath it (a face of an object, not a support)")
-    frame = plane_frame(n, dd)
-    local = (points - frame[:, 3]) @ frame[:, :2]
-    plane_area = _cells(local[on]) * EXTENT_CELL_M**2
-    above = dist > 0.012
-    above_area = _cells(local[above]) * EXTENT_CELL_M**2 if above.any() else 0.0
+    if on_cells < 0 or above_cells < 0:  # points spread over > 50M cells: count them with numpy
+        dist = points @ n + dd
+        local = (points - frame[:, 3]) @ frame[:, :2]
+        on_cells = _cells(local[np.abs(dist) < threshold_m])
+        above_cells = _cells(local[dist > 0.012])
+    plane_area = on_cells * EXTENT_CELL_M**2
+    above_area = above_cells * EXTENT_CELL_M**2
     if plane_area <= above_area:
         return None, (f"no support plane: the largest plane ({100 * share:.0f} % of the {n_all} points) covers "
                       f"{plane_area:.3f} m², no more than the {above_area:.3f} m² footprint of what stands on it")
@@ -139,11 +147,12 @@ def support_extent(xy_on_plane: np.ndarray, cell_m: float = 0.02, close_m: float
     from scipy import ndimage
 
     pad = close_m + margin_m + cell_m
-    origin = xy_on_plane.min(axis=0) - pad
-    ij = np.floor((xy_on_plane - origin) / cell_m).astype(np.int64)
-    shape = ij.max(axis=0) + 1 + int(np.ceil(pad / cell_m)) + 1
-    grid = np.zeros(shape, dtype=bool)
-    grid[ij[:, 0], ij[:, 1]] = True
+    xy_on_plane = np.ascontiguousarray(xy_on_plane, dtype=np.float64)
+    # per column: the same values as min/max over axis 0, without numpy's strided (N, 2) reduction
+    origin = np.array([xy_on_plane[:, 0].min(), xy_on_plane[:, 1].min()]) - pad
+    far = np.array([xy_on_plane[:, 0].max(), xy_on_plane[:, 1].max()])
+    shape = np.floor((far - origin) / cell_m).astype(np.int64) + 1 + int(np.ceil(pad / cell_m)) + 1
+    grid = occupancy(xy_on_plane, origin, cell_m, int(shape[0]), int(shape[1]))
     k = max(int(round(close_m / cell_m)), 1)
     grid = ndimage.binary_closing(grid, structure=np.ones((k, k), dtype=bool))
     grid = ndimage.binary_fill_holes(grid)
