@@ -32,6 +32,7 @@ import math
 
 import numpy as np
 
+from perception.fit_kernels import envelope_fit
 from perception.pose import top_box
 from perception.primitives import min_area_rectangle, quantile_linear
 from robots.catalog import CatalogObject, Part
@@ -107,40 +108,55 @@ def _envelope_disagreement(obj: CatalogObject, xy: np.ndarray, h: np.ndarray, ce
     axisymmetric = all(p.shape in ("cylinder", "tube", "bowl") for p in obj.parts)
     # the pose's yaw first: it nearly always fits, and then the search is one step
     yaws = np.array([0.0]) if axisymmetric else yaw_rad + np.linspace(0.0, 2 * math.pi, YAW_STEPS, endpoint=False)
-
-    def outside_at(yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Fraction of the points outside every grown part at each yaw (K,), and the object-frame
-        points (K, M) there: rotate by -yaw."""
-        c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
-        x = c * rel[None, :, 0] + s * rel[None, :, 1]
-        y = -s * rel[None, :, 0] + c * rel[None, :, 1]
-        zz = np.broadcast_to(z, x.shape)
-        grown = np.zeros(x.shape, dtype=bool)
-        for p in obj.parts:
-            grown |= _inside(p, x, y, zz, grow=True)
-        return np.mean(~grown, axis=1), x, y
-
-    # the first yaw within MAX_OUTSIDE / 2, else the best; the pose's yaw first (it nearly always fits),
-    # then all the others at once
-    out, xs, ys = outside_at(yaws[:1])
-    if out[0] > MAX_OUTSIDE / 2 and len(yaws) > 1:
-        rest, xr, yr = outside_at(yaws[1:])
-        out, xs, ys = np.concatenate([out, rest]), np.vstack([xs, xr]), np.vstack([ys, yr])
-    fits = np.flatnonzero(out <= MAX_OUTSIDE / 2)
-    b = int(fits[0]) if len(fits) else int(np.argmin(out))
-    outside, x, y = float(out[b]), xs[b], ys[b]
+    kinds, grown, exact = part_bounds(obj)
+    # the first yaw within MAX_OUTSIDE / 2, else the best; and each part's own points there (compiled:
+    # ``fit_kernels.envelope_fit``: each point tested against each part's bounds)
+    _, outside, own = envelope_fit(np.ascontiguousarray(rel), np.ascontiguousarray(z), yaws, kinds, grown, exact,
+                                   MAX_OUTSIDE / 2)
     if outside > MAX_OUTSIDE:
         return f"{100 * outside:.0f} % of the points lie outside {obj.name}'s shape"
-    exact = np.array([_inside(p, x, y, z, grow=False) for p in obj.parts])
-    grown = np.array([_inside(p, x, y, z, grow=True) for p in obj.parts])
     for i, part in enumerate(obj.parts):
         if _part_top(part) < MIN_PART_TOP_M:
             continue
-        own = grown[i] & ~np.delete(exact, i, axis=0).any(axis=0)
-        if own.mean() < MIN_PART_POINTS:
+        if own[i] < MIN_PART_POINTS:
             return (f"{obj.name}'s {part.shape} part (top {_part_top(part) * 100:.0f} cm) holds "
-                    f"{100 * own.mean():.1f} % of the points")
+                    f"{100 * own[i]:.1f} % of the points")
     return ""
+
+
+def part_bounds(obj: CatalogObject) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The parts of ``obj`` as ``fit_kernels.envelope_fit`` tests them: (kind per part (P,): 0 axial
+    (cylinder, tube, bowl), 1 box, 2 hcylinder; bounds (P, 6) grown by tol of each size; bounds exact), the
+    numbers a point is compared with: an axial part holds (x, y, z) when hypot(x, y) <= r + g(r) and
+    z0 - g(H) <= z <= z0 + H + g(H) (a bowl's z0 = 0), a box when |x - cx| <= sx/2 + g(sx) on each axis, an
+    hcylinder when |x - cx| <= L/2 + g(L) and hypot(y - cy, z - cz) <= r + g(r), with g = ``tol`` (grown) or
+    0 (exact). Cached per entry (catalog entries are frozen)."""
+    hit = _BOUNDS.get(id(obj))
+    if hit is not None and hit[0] is obj:
+        return hit[1]
+    kinds = np.zeros(len(obj.parts), dtype=np.int64)
+    bounds = {True: np.zeros((len(obj.parts), 6)), False: np.zeros((len(obj.parts), 6))}
+    for i, p in enumerate(obj.parts):
+        for grow, b in bounds.items():
+            def g(size: float, grow=grow) -> float:
+                return tol(size) if grow else 0.0
+
+            if p.shape in ("cylinder", "tube", "bowl"):
+                z0 = p.z0 if p.shape != "bowl" else 0.0
+                b[i, :3] = (p.radius + g(p.radius), z0 - g(p.height), z0 + p.height + g(p.height))
+            elif p.shape == "box":
+                kinds[i] = 1
+                b[i] = (*p.center, p.size[0] / 2 + g(p.size[0]), p.size[1] / 2 + g(p.size[1]),
+                        p.size[2] / 2 + g(p.size[2]))
+            else:  # hcylinder: axis along object x
+                kinds[i] = 2
+                b[i, :5] = (*p.center, p.length / 2 + g(p.length), p.radius + g(p.radius))
+    out = (kinds, bounds[True], bounds[False])
+    _BOUNDS[id(obj)] = (obj, out)
+    return out
+
+
+_BOUNDS: dict[int, tuple[CatalogObject, tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
 
 
 def _part_top(p: Part) -> float:
@@ -149,22 +165,3 @@ def _part_top(p: Part) -> float:
     if p.shape == "hcylinder":
         return p.center[2] + p.radius
     return p.z0 + p.height
-
-
-def _inside(p: Part, x: np.ndarray, y: np.ndarray, z: np.ndarray, grow: bool) -> np.ndarray:
-    """Points (object frame, metres) inside part ``p``, grown by tol of its size along each axis when ``grow``."""
-    def g(size: float) -> float:
-        return tol(size) if grow else 0.0
-
-    if p.shape in ("cylinder", "tube", "bowl"):
-        z0 = p.z0 if p.shape != "bowl" else 0.0
-        radial = np.hypot(x, y)
-        return (radial <= p.radius + g(p.radius)) & (z >= z0 - g(p.height)) & (z <= z0 + p.height + g(p.height))
-    if p.shape == "box":
-        cx, cy, cz = p.center
-        sx, sy, sz = p.size
-        return ((np.abs(x - cx) <= sx / 2 + g(sx)) & (np.abs(y - cy) <= sy / 2 + g(sy))
-                & (np.abs(z - cz) <= sz / 2 + g(sz)))
-    # hcylinder: axis along object x
-    cx, cy, cz = p.center
-    return (np.abs(x - cx) <= p.length / 2 + g(p.length)) & (np.hypot(y - cy, z - cz) <= p.radius + g(p.radius))

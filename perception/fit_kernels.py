@@ -195,6 +195,11 @@ def warm_up() -> None:
     band_circles(np.ascontiguousarray(xy), np.ones(4), 1.0, 3.0, 0.0, 800)
     views = np.ones((2, 3), dtype=np.float32)
     chi2_nearest(np.ones(3, dtype=np.float32), views, row_totals(views), np.array([0, 2]), np.array([0]), 3)
+    ring = np.array([[np.cos(a), np.sin(a)] for a in np.linspace(0.0, 6.0, 12)])
+    circle_ransac(ring, np.array([[0, 4, 8]]), 0.004, 0.25)
+    rectangle_calipers(convex_hull(ring))
+    bounds = np.array([[1.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
+    envelope_fit(ring, np.ones(12), np.array([0.0, 1.0]), np.array([0]), bounds, bounds, 0.04)
 
 
 @njit(cache=True)
@@ -442,3 +447,191 @@ def chi2_nearest(a, views, totals, starts, classes, k):
         out[ci] = total_k / kk
         nearest[ci] = rows[0]
     return out, nearest
+
+
+@njit(cache=True)
+def circle_ransac(xy, triples, threshold, max_radius):
+    """``perception.primitives.fit_circle_ransac`` after its sampling: the circumcircle of each row of
+    ``triples`` (indices into ``xy`` (N, 2), N >= 8), radius in (3 mm, ``max_radius``]; the one with the most
+    of the scoring points (every (N // 400 + 1)-th) within ``threshold`` of it (the first such); then twice:
+    ``circle_fit`` on the points within ``threshold``. Returns (cx, cy, r, rms, inlier fraction, found);
+    found False: no circle (r 0)."""
+    n = xy.shape[0]
+    step = n // 400 + 1
+    best = -1
+    best_count = -1
+    bx = by = br = 0.0
+    for t in range(triples.shape[0]):
+        ia, ib, ic = triples[t, 0], triples[t, 1], triples[t, 2]
+        ax, ay = xy[ia, 0], xy[ia, 1]
+        bx_, by_ = xy[ib, 0], xy[ib, 1]
+        cx, cy = xy[ic, 0], xy[ic, 1]
+        d = 2 * ((ax - cx) * (by_ - cy) - (bx_ - cx) * (ay - cy))
+        if not abs(d) > 1e-12:
+            continue
+        sa = ax * ax + ay * ay
+        sb = bx_ * bx_ + by_ * by_
+        sc = cx * cx + cy * cy
+        ox = ((sa - sc) * (by_ - cy) - (sb - sc) * (ay - cy)) / d
+        oy = ((sb - sc) * (ax - cx) - (sa - sc) * (bx_ - cx)) / d
+        r = math.hypot(ax - ox, ay - oy)
+        if not (r > 0.003 and r <= max_radius):
+            continue
+        count = 0
+        for k in range(0, n, step):  # sqrt, not hypot: no overflow at these sizes, and several times cheaper
+            dx, dy = xy[k, 0] - ox, xy[k, 1] - oy
+            if abs(math.sqrt(dx * dx + dy * dy) - r) < threshold:
+                count += 1
+        if count > best_count:
+            best, best_count = t, count
+            bx, by, br = ox, oy, r
+    if best < 0:
+        return 0.0, 0.0, 0.0, np.inf, 0.0, False
+    rms = np.inf
+    for _ in range(2):
+        m = 0
+        for k in range(n):
+            if abs(math.hypot(xy[k, 0] - bx, xy[k, 1] - by) - br) < threshold:
+                m += 1
+        if m < 8:
+            return bx, by, 0.0, np.inf, 0.0, True
+        pts = np.empty((m, 2))
+        j = 0
+        for k in range(n):
+            if abs(math.hypot(xy[k, 0] - bx, xy[k, 1] - by) - br) < threshold:
+                pts[j, 0] = xy[k, 0]
+                pts[j, 1] = xy[k, 1]
+                j += 1
+        bx, by, br, rms, _ = circle_fit(pts, 5)
+    m = 0
+    for k in range(n):
+        if abs(math.hypot(xy[k, 0] - bx, xy[k, 1] - by) - br) < threshold:
+            m += 1
+    return bx, by, br, rms, m / n, True
+
+
+@njit(cache=True)
+def _cross(o0, o1, a0, a1, b0, b1):
+    return (a0 - o0) * (b1 - o1) - (a1 - o1) * (b0 - o0)
+
+
+@njit(cache=True)
+def convex_hull(xy):
+    """Vertices of the convex hull of ``xy`` (N, 2), counter-clockwise, collinear points dropped (Andrew's
+    monotone chain); fewer than 3 rows when the points are collinear."""
+    n = xy.shape[0]
+    order = np.argsort(xy[:, 1], kind="mergesort")
+    order = order[np.argsort(xy[order, 0], kind="mergesort")]  # by x, ties by y
+    hull = np.empty(2 * n, dtype=np.int64)
+    k = 0
+    for i in range(n):
+        p = order[i]
+        while k >= 2 and _cross(xy[hull[k - 2], 0], xy[hull[k - 2], 1], xy[hull[k - 1], 0], xy[hull[k - 1], 1],
+                                xy[p, 0], xy[p, 1]) <= 0:
+            k -= 1
+        hull[k] = p
+        k += 1
+    lower = k + 1
+    for i in range(n - 2, -1, -1):
+        p = order[i]
+        while k >= lower and _cross(xy[hull[k - 2], 0], xy[hull[k - 2], 1], xy[hull[k - 1], 0],
+                                    xy[hull[k - 1], 1], xy[p, 0], xy[p, 1]) <= 0:
+            k -= 1
+        hull[k] = p
+        k += 1
+    m = max(k - 1, 0)
+    out = np.empty((m, 2))
+    for i in range(m):
+        out[i, 0] = xy[hull[i], 0]
+        out[i, 1] = xy[hull[i], 1]
+    return out
+
+
+@njit(cache=True)
+def rectangle_calipers(hull):
+    """The minimum-area rectangle over the edge directions of ``hull`` (M, 2) (``perception.primitives.
+    min_area_rectangle``): the distinct edge angles mod π/2, ascending; per angle a the hull's extent in
+    the rotated axes (x' = cos a·x + sin a·y, y' = -sin a·x + cos a·y); the first angle of least area.
+    Returns (a, lo x', hi x', lo y', hi y')."""
+    m = hull.shape[0]
+    angles = np.empty(m)
+    for i in range(m):
+        j = i + 1 if i + 1 < m else 0
+        angles[i] = np.mod(np.arctan2(hull[j, 1] - hull[i, 1], hull[j, 0] - hull[i, 0]), np.pi / 2)
+    angles = np.unique(angles)
+    best_area = np.inf
+    out = (0.0, 0.0, 0.0, 0.0, 0.0)
+    for a in angles:
+        ca, sa = math.cos(a), math.sin(a)
+        lo_x = lo_y = np.inf
+        hi_x = hi_y = -np.inf
+        for i in range(m):
+            px = ca * hull[i, 0] + sa * hull[i, 1]
+            py = -sa * hull[i, 0] + ca * hull[i, 1]
+            lo_x, hi_x = min(lo_x, px), max(hi_x, px)
+            lo_y, hi_y = min(lo_y, py), max(hi_y, py)
+        area = (hi_x - lo_x) * (hi_y - lo_y)
+        if area < best_area:
+            best_area = area
+            out = (a, lo_x, hi_x, lo_y, hi_y)
+    return out
+
+
+@njit(cache=True)
+def _in_part(kind, b, x, y, z):
+    """Whether object-frame point (x, y, z) lies in a part with bounds row ``b`` (``catalog_agreement.
+    part_bounds``): kind 0 axial (radius, z_lo, z_hi), 1 box (centre, half sizes), 2 hcylinder along x
+    (centre, half length, radius)."""
+    if kind == 0:
+        return math.hypot(x, y) <= b[0] and z >= b[1] and z <= b[2]
+    if kind == 1:
+        return abs(x - b[0]) <= b[3] and abs(y - b[1]) <= b[4] and abs(z - b[2]) <= b[5]
+    return abs(x - b[0]) <= b[3] and math.hypot(y - b[1], z - b[2]) <= b[4]
+
+
+@njit(cache=True)
+def envelope_fit(rel, z, yaws, kinds, grown, exact, fit_fraction):
+    """The envelope check of ``perception.catalog_agreement`` at the yaws it tries: for each yaw in order
+    (object frame x = cos·rel_x + sin·rel_y, y = -sin·rel_x + cos·rel_y) the fraction of the points (``rel``
+    (M, 2) from the base centre, ``z`` (M,)) outside every ``grown`` part; the first yaw at most
+    ``fit_fraction`` out, else the least. Then at that yaw, per part, the fraction of the points inside it
+    (grown) and inside no other part (exact). Returns (index of the yaw, its outside fraction, own
+    fraction per part (P,))."""
+    m = rel.shape[0]
+    n_parts = kinds.shape[0]
+    best, best_out = 0, np.inf
+    for t in range(yaws.shape[0]):
+        c, s = math.cos(yaws[t]), math.sin(yaws[t])
+        out = 0
+        for k in range(m):
+            x = c * rel[k, 0] + s * rel[k, 1]
+            y = -s * rel[k, 0] + c * rel[k, 1]
+            inside = False
+            for p in range(n_parts):
+                if _in_part(kinds[p], grown[p], x, y, z[k]):
+                    inside = True
+                    break
+            if not inside:
+                out += 1
+        frac = out / m
+        if frac < best_out:
+            best, best_out = t, frac
+        if frac <= fit_fraction:
+            best, best_out = t, frac
+            break
+    own = np.zeros(n_parts)
+    c, s = math.cos(yaws[best]), math.sin(yaws[best])
+    ex = np.empty(n_parts, dtype=np.bool_)
+    for k in range(m):
+        x = c * rel[k, 0] + s * rel[k, 1]
+        y = -s * rel[k, 0] + c * rel[k, 1]
+        n_exact = 0
+        for p in range(n_parts):
+            ex[p] = _in_part(kinds[p], exact[p], x, y, z[k])
+            if ex[p]:
+                n_exact += 1
+        for p in range(n_parts):
+            # inside p (grown) and in no other part (exact)
+            if _in_part(kinds[p], grown[p], x, y, z[k]) and n_exact - (1 if ex[p] else 0) == 0:
+                own[p] += 1
+    return best, best_out, own / m

@@ -9,9 +9,14 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.optimize import least_squares
-from scipy.spatial import ConvexHull, QhullError
 
-from perception.fit_kernels import circle_centre_known_radius, circle_fit
+from perception.fit_kernels import (
+    circle_centre_known_radius,
+    circle_fit,
+    circle_ransac,
+    convex_hull,
+    rectangle_calipers,
+)
 
 
 def quantile(a: np.ndarray, q: float) -> float:
@@ -131,28 +136,13 @@ def fit_circle_ransac(xy: np.ndarray, threshold_m: float = 0.004, iterations: in
         return (xy.mean(axis=0) if n else np.zeros(2)), 0.0, float("inf"), 0.0
     rng = np.random.default_rng(seed)
     idx = rng.integers(0, n, size=(iterations, 3))
-    a, b, c = xy[idx[:, 0]], xy[idx[:, 1]], xy[idx[:, 2]]
-    # circumcentre of each triple: |p - o|² equal for a, b, c → a 2x2 linear system per triple
-    d = 2 * ((a[:, 0] - c[:, 0]) * (b[:, 1] - c[:, 1]) - (b[:, 0] - c[:, 0]) * (a[:, 1] - c[:, 1]))
-    ok = np.abs(d) > 1e-12
-    sa, sb, sc = (a**2).sum(axis=1), (b**2).sum(axis=1), (c**2).sum(axis=1)
-    ox = np.where(ok, ((sa - sc) * (b[:, 1] - c[:, 1]) - (sb - sc) * (a[:, 1] - c[:, 1])) / np.where(ok, d, 1), 0)
-    oy = np.where(ok, ((sb - sc) * (a[:, 0] - c[:, 0]) - (sa - sc) * (b[:, 0] - c[:, 0])) / np.where(ok, d, 1), 0)
-    r = np.hypot(a[:, 0] - ox, a[:, 1] - oy)
-    ok &= (r > 0.003) & (r <= max_radius_m)
-    if not ok.any():
+    # circumcentre of each triple (|p - o|² equal for its 3 points: a 2x2 linear system), scored on <= ~400
+    # points (enough to rank hypotheses), the best refined: compiled (``fit_kernels.circle_ransac``)
+    cx, cy, r, rms, kept, found = circle_ransac(np.ascontiguousarray(xy, dtype=np.float64), idx,
+                                                float(threshold_m), float(max_radius_m))
+    if not found:
         return xy.mean(axis=0), 0.0, float("inf"), 0.0
-    sub = xy[:: n // 400 + 1]  # score on <= ~400 points: enough to rank hypotheses
-    dist = np.abs(np.hypot(sub[None, :, 0] - ox[ok, None], sub[None, :, 1] - oy[ok, None]) - r[ok, None])
-    best = int(np.argmax((dist < threshold_m).sum(axis=1)))
-    centre, radius = np.array([ox[ok][best], oy[ok][best]]), float(r[ok][best])
-    for _ in range(2):
-        inl = np.abs(np.hypot(xy[:, 0] - centre[0], xy[:, 1] - centre[1]) - radius) < threshold_m
-        if inl.sum() < 8:
-            return centre, 0.0, float("inf"), 0.0
-        centre, radius, rms = fit_circle(xy[inl])
-    inl = np.abs(np.hypot(xy[:, 0] - centre[0], xy[:, 1] - centre[1]) - radius) < threshold_m
-    return centre, radius, rms, float(inl.mean())
+    return np.array([cx, cy]), float(r), float(rms), float(kept)
 
 
 def fit_circle_known_radius(xy: np.ndarray, radius: float, center0: np.ndarray, iterations: int = 5) -> np.ndarray:
@@ -169,20 +159,12 @@ def min_area_rectangle(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     if len(xy) < 3:
         c = xy.mean(axis=0) if len(xy) else np.zeros(2)
         return c, np.zeros(2), 0.0
-    try:
-        hull = xy[ConvexHull(xy).vertices]
-    except QhullError:
-        hull = xy
-    edges = np.diff(np.vstack([hull, hull[:1]]), axis=0)
-    angles = np.unique(np.mod(np.arctan2(edges[:, 1], edges[:, 0]), np.pi / 2))
-    # every candidate angle at once: the hull rotated by each, (angles, hull points) per axis
-    ca, sa = np.cos(angles)[:, None], np.sin(angles)[:, None]
-    px = ca * hull[None, :, 0] + sa * hull[None, :, 1]
-    py = -sa * hull[None, :, 0] + ca * hull[None, :, 1]
-    lo_x, hi_x, lo_y, hi_y = px.min(axis=1), px.max(axis=1), py.min(axis=1), py.max(axis=1)
-    b = int(np.argmin((hi_x - lo_x) * (hi_y - lo_y)))
-    a = angles[b]
-    lo, hi = np.array([lo_x[b], lo_y[b]]), np.array([hi_x[b], hi_y[b]])
+    # convex hull and rotating calipers compiled (``fit_kernels.convex_hull``, ``rectangle_calipers``)
+    hull = convex_hull(np.ascontiguousarray(xy, dtype=np.float64))
+    if len(hull) < 3:  # collinear points: the calipers over all of them
+        hull = np.ascontiguousarray(xy, dtype=np.float64)
+    a, lo_x, hi_x, lo_y, hi_y = rectangle_calipers(hull)
+    lo, hi = np.array([lo_x, lo_y]), np.array([hi_x, hi_y])
     size = hi - lo
     centre_r = (lo + hi) / 2
     rot = np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]])
