@@ -16,6 +16,7 @@ import numpy as np
 
 from msgs.camera import CameraIntrinsics
 from msgs.geometry import Pose
+from perception.fit_kernels import backproject_in_box
 from robots.geometry import pixel_rays, rotation_from_quaternion
 
 
@@ -42,17 +43,13 @@ class DepthRays:
         return hit
 
 
-def depth_millimetres_flat(depth_mm: np.ndarray) -> np.ndarray:
-    """A depth window as a flat array with NaN/inf (float frames) replaced by 0 = no reading."""
-    z = np.asarray(depth_mm).reshape(-1)
-    if z.dtype.kind == "f":  # float frames are millimetres too; NaN/inf = no reading
-        z = np.nan_to_num(z, nan=0.0, posinf=0.0, neginf=0.0)
-    return z
-
-
 def backproject_depth(depth_mm: np.ndarray, k: CameraIntrinsics, pose: Pose, stride: int,
-                      rays: DepthRays) -> tuple[np.ndarray, np.ndarray]:
-    """Base-frame points (float32, m) and flat pixel indices of the valid ``stride``-sampled pixels.
+                      rays: DepthRays, box_m: tuple[np.ndarray, np.ndarray] | None = None,
+                      ) -> tuple[np.ndarray, np.ndarray, int]:
+    """Base-frame points (float32, m) and flat pixel indices of the valid ``stride``-sampled pixels, and
+    how many pixels had a reading. With ``box_m`` = (lo, hi) (float32, m) only the points inside that box
+    (lo <= p <= hi on every axis) are returned: the crop in the same compiled pass
+    (``perception.fit_kernels.backproject_in_box``), the frame's ~77,000 points never gathered twice.
 
     Raises ValueError for a frame that is not a non-empty numeric 2-D array of the intrinsics' size,
     intrinsics without finite fx, fy > 0, or a non-finite pose; robots.geometry.InvalidRotation
@@ -72,8 +69,11 @@ def backproject_depth(depth_mm: np.ndarray, k: CameraIntrinsics, pose: Pose, str
     t = np.asarray(pose.position, dtype=float)
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(t)) and np.linalg.norm(q) > 1e-9):
         raise ValueError("camera pose is not finite or its quaternion is zero")
-    pixels, ray = rays.get(k, pose, stride)
-    z = depth_millimetres_flat(depth[::stride, ::stride])
-    valid = np.flatnonzero(z > 0)
-    zv = z[valid].astype(np.float32) * np.float32(1e-3)
-    return ray[valid] * zv[:, None] + t.astype(np.float32), pixels[valid]
+    _, ray = rays.get(k, pose, stride)
+    if box_m is None:
+        box_m = (np.full(3, -np.inf, dtype=np.float32), np.full(3, np.inf, dtype=np.float32))
+    lo, hi = (np.asarray(b, dtype=np.float32) for b in box_m)
+    if depth.dtype not in (np.uint16, np.float32, np.float64):
+        depth = depth.astype(np.float64)  # other int or float frames: exact in float64, one compiled variant
+    depth = np.ascontiguousarray(depth)
+    return backproject_in_box(depth, int(stride), ray, t.astype(np.float32), lo, hi)

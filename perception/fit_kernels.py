@@ -200,6 +200,10 @@ def warm_up() -> None:
     rectangle_calipers(convex_hull(ring))
     bounds = np.array([[1.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
     envelope_fit(ring, np.ones(12), np.array([0.0, 1.0]), np.array([0]), bounds, bounds, 0.04)
+    box = np.array([-1.0, -1.0, -1.0], dtype=np.float32), np.array([1.0, 1.0, 1.0], dtype=np.float32)
+    rays = np.ones((4, 3), dtype=np.float32)
+    for depth in (np.ones((2, 2), dtype=np.uint16), np.ones((2, 2)), np.ones((2, 2), dtype=np.float32)):
+        backproject_in_box(depth, 1, rays, np.zeros(3, dtype=np.float32), *box)
 
 
 @njit(cache=True)
@@ -635,3 +639,37 @@ def envelope_fit(rel, z, yaws, kinds, grown, exact, fit_fraction):
             if _in_part(kinds[p], grown[p], x, y, z[k]) and n_exact - (1 if ex[p] else 0) == 0:
                 own[p] += 1
     return best, best_out, own / m
+
+
+@njit(cache=True)
+def backproject_in_box(depth, stride, rays, t, lo, hi):
+    """Stage 1 and 2 of ``perception.pipeline`` in one pass: every ``stride``-th pixel (u, v) in raster
+    order with a depth reading z mm (finite, > 0) gives p = rays[i] · (z·1e-3) + t, float32 as the numpy
+    back-projection (``rays`` the ``DepthRays`` of that stride, i the sampled pixel's index); p is kept when
+    ``lo`` <= p <= ``hi`` on every axis. Returns (points (M, 3) float32, flat pixel index v·W + u (M,),
+    number of pixels with a reading)."""
+    height, width = depth.shape
+    n_rays = rays.shape[0]
+    points = np.empty((n_rays, 3), dtype=np.float32)
+    pixels = np.empty(n_rays, dtype=np.int64)
+    scale = np.float32(1e-3)
+    i = 0
+    m = 0
+    readings = 0
+    for v in range(0, height, stride):
+        for u in range(0, width, stride):
+            raw = depth[v, u]
+            if raw > 0 and raw < np.inf:  # 0, NaN, inf: no reading
+                readings += 1
+                z = np.float32(raw) * scale
+                px = rays[i, 0] * z + t[0]
+                py = rays[i, 1] * z + t[1]
+                pz = rays[i, 2] * z + t[2]
+                if lo[0] <= px <= hi[0] and lo[1] <= py <= hi[1] and lo[2] <= pz <= hi[2]:
+                    points[m, 0] = px
+                    points[m, 1] = py
+                    points[m, 2] = pz
+                    pixels[m] = v * width + u
+                    m += 1
+            i += 1
+    return points[:m], pixels[:m], readings

@@ -134,20 +134,17 @@ class Perception:
         reason when there are none). Training calls this too, so it learns from the same clusters."""
         timer = timer or StageTimer()
         none = (np.array([0.0, 0.0, 1.0]), 0.0)
-        try:
-            points, pixels = backproject_depth(depth_mm, k, pose, self.stride, self._rays)
-        except (ValueError, TypeError, GloveboxError) as exc:
-            return [], none, f"bad depth frame: {exc}"
-        timer.lap("backproject")
-        if len(points) == 0:
-            return [], none, "no valid depth readings"
         lo = np.array(self.glovebox.interior_min, dtype=np.float32) + 0.02
         hi = np.array(self.glovebox.interior_max, dtype=np.float32) - 0.02
         lo[2] = self.glovebox.floor_z - 0.05
-        inside = ((points[:, 0] >= lo[0]) & (points[:, 0] <= hi[0]) & (points[:, 1] >= lo[1])
-                  & (points[:, 1] <= hi[1]) & (points[:, 2] >= lo[2]) & (points[:, 2] <= hi[2]))
-        points, pixels = points[inside], pixels[inside]
-        timer.lap("crop")
+        try:
+            # back-projection and crop in one compiled pass (the crop's time is in "backproject")
+            points, pixels, readings = backproject_depth(depth_mm, k, pose, self.stride, self._rays, (lo, hi))
+        except (ValueError, TypeError, GloveboxError) as exc:
+            return [], none, f"bad depth frame: {exc}"
+        timer.lap("backproject")
+        if readings == 0:
+            return [], none, "no valid depth readings"
         if len(points) < 100:
             return [], none, "no points inside the glovebox: the camera sees no floor"
         plane, reason = floor_plane(points, self.glovebox.floor_z)

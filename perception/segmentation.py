@@ -213,7 +213,13 @@ def _merge_inside_circles(members: dict[int, np.ndarray], xy: np.ndarray, h: np.
     object (a ring's far inner wall seen through its hole, a can's far rim cut off by dropout).
     A separate object stands >= 3 cm outside that circle."""
     keys = sorted((k for k in members if len(members[k]) >= 20), key=lambda k: -len(members[k]))
-    centroid = {k: xy[members[k]].mean(axis=0) for k in keys}
+    if not keys:
+        return
+    slot = {k: i for i, k in enumerate(keys)}
+    # per key, kept current through the merges below: centroid (of its points at the start), size, alive
+    centroid = np.array([xy[members[k]].mean(axis=0) for k in keys])
+    size = np.array([len(members[k]) for k in keys])
+    alive = np.ones(len(keys), dtype=bool)
     for a in keys:
         if a not in members:
             continue
@@ -226,8 +232,10 @@ def _merge_inside_circles(members: dict[int, np.ndarray], xy: np.ndarray, h: np.
         # has its centroid within 2 r + 5 mm < 1.2 D + 1 cm of a's centroid (and always < 28 cm).
         pa = xy[idx]
         reach = min(0.28, 1.2 * float(np.linalg.norm(pa.max(axis=0) - pa.min(axis=0))) + 0.01)
-        if not any(b != a and b in members and len(members[b]) < min(len(idx), FRAGMENT_POINTS)
-                   and np.linalg.norm(centroid[b] - centroid[a]) < reach for b in keys):
+        gap = centroid - centroid[slot[a]]
+        held = alive & (size < min(len(idx), FRAGMENT_POINTS)) & (np.hypot(gap[:, 0], gap[:, 1]) < reach)
+        held[slot[a]] = False
+        if not held.any():
             continue
         ha = h[idx]
         top = quantile(ha, 0.99)
@@ -252,3 +260,5 @@ def _merge_inside_circles(members: dict[int, np.ndarray], xy: np.ndarray, h: np.
                 members[a] = idx = np.concatenate([idx, members[b]])
                 del members[b]
                 merges.into[b] = a
+                alive[slot[b]] = False
+                size[slot[a]] = len(idx)
