@@ -200,6 +200,8 @@ def warm_up() -> None:
     rectangle_calipers(convex_hull(ring))
     bounds = np.array([[1.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
     envelope_fit(ring, np.ones(12), np.array([0.0, 1.0]), np.array([0]), bounds, bounds, 0.04)
+    histogram_counts(np.ones(3), np.array([0.0, 1.0, 2.0]))
+    axial_centre(ring, np.ones(12), 0.0, 2.0, 3.0, 0.0, 1.0, 800)
     box = np.array([-1.0, -1.0, -1.0], dtype=np.float32), np.array([1.0, 1.0, 1.0], dtype=np.float32)
     rays = np.ones((4, 3), dtype=np.float32)
     for depth in (np.ones((2, 2), dtype=np.uint16), np.ones((2, 2)), np.ones((2, 2), dtype=np.float32)):
@@ -673,3 +675,60 @@ def backproject_in_box(depth, stride, rays, t, lo, hi):
                     m += 1
             i += 1
     return points[:m], pixels[:m], readings
+
+
+@njit(cache=True)
+def histogram_counts(values, edges):
+    """``np.histogram(values, bins=edges)``'s counts for strictly increasing ``edges``: bin i holds
+    edges[i] <= v < edges[i + 1], the last bin also v = edges[-1]; values outside are not counted."""
+    nb = edges.shape[0] - 1
+    counts = np.zeros(max(nb, 0), dtype=np.int64)
+    if nb < 1:
+        return counts
+    for v in values:
+        if v < edges[0] or v > edges[nb]:
+            continue
+        i = np.searchsorted(edges, v, side="right") - 1
+        counts[min(i, nb - 1)] += 1
+    return counts
+
+
+@njit(cache=True)
+def axial_centre(xy, h, z_lo, z_hi, view_x, view_y, radius, max_points):
+    """The cylinder pose fit of ``perception.pose.estimate_pose``: the points with ``z_lo`` <= h <= ``z_hi``
+    (>= 8 of them, else ok False), their camera-facing-half circle (``near_half_circle_fit``, free radius
+    r), then the centre of the circle of the catalog ``radius`` (``circle_centre_known_radius`` from the
+    free centre c0) through those of them on the camera's side of c0 ((p - c0)·(view - c0) > 0; all of
+    them when fewer than 8). Returns (ok, cx, cy, r free)."""
+    n = xy.shape[0]
+    m = 0
+    for k in range(n):
+        if h[k] >= z_lo and h[k] <= z_hi:
+            m += 1
+    if m < 8:
+        return False, 0.0, 0.0, 0.0
+    band = np.empty((m, 2))
+    j = 0
+    for k in range(n):
+        if h[k] >= z_lo and h[k] <= z_hi:
+            band[j, 0] = xy[k, 0]
+            band[j, 1] = xy[k, 1]
+            j += 1
+    c0x, c0y, r_free, _ = near_half_circle_fit(band, view_x, view_y, max_points)
+    near = np.empty(m, dtype=np.bool_)
+    count = 0
+    for k in range(m):
+        near[k] = (band[k, 0] - c0x) * (view_x - c0x) + (band[k, 1] - c0y) * (view_y - c0y) > 0
+        if near[k]:
+            count += 1
+    pts = band
+    if count >= 8:
+        pts = np.empty((count, 2))
+        j = 0
+        for k in range(m):
+            if near[k]:
+                pts[j, 0] = band[k, 0]
+                pts[j, 1] = band[k, 1]
+                j += 1
+    cx, cy = circle_centre_known_radius(pts, radius, c0x, c0y, 5)
+    return True, cx, cy, r_free

@@ -22,8 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from perception.features import ClusterFeatures, near_half_circle
-from perception.primitives import fit_circle, fit_circle_known_radius, min_area_rectangle
+from perception.features import MAX_FIT_POINTS, ClusterFeatures
+from perception.fit_kernels import axial_centre
+from perception.primitives import fit_circle, min_area_rectangle
 from robots.catalog import CatalogObject, Part
 
 
@@ -90,14 +91,11 @@ def estimate_pose(obj: CatalogObject, xy: np.ndarray, h: np.ndarray, view_xy: np
     axis = _axis_part(obj)
     if axis is not None and obj.primitive == "cylinder":
         part, z_lo, z_hi = axis
-        band = (h >= z_lo) & (h <= z_hi)
-        if band.sum() >= 8:
-            c0, r_free, _ = near_half_circle(xy[band], view_xy)
-            near = (xy[band] - c0) @ (view_xy - c0) > 0
-            pts = xy[band][near] if near.sum() >= 8 else xy[band]
-            c = fit_circle_known_radius(pts, part.radius, c0)
-        else:
-            c, r_free = f.box_centre, 0.0
+        # band, camera-facing-half circle, known-radius centre: one compiled call (``fit_kernels.axial_centre``)
+        ok, cx, cy, r_free = axial_centre(np.ascontiguousarray(xy, dtype=np.float64),
+                                          np.ascontiguousarray(h, dtype=np.float64), float(z_lo), float(z_hi),
+                                          float(view_xy[0]), float(view_xy[1]), float(part.radius), MAX_FIT_POINTS)
+        c, r_free = (np.array([cx, cy]), float(r_free)) if ok else (f.box_centre, 0.0)
         return PoseEstimate(c, yaw, r_free, (2 * r_free, 2 * r_free, height))
     box = top_box(obj)
     if box is not None:

@@ -38,7 +38,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from perception.fit_kernels import height_map
+from perception.fit_kernels import height_map, histogram_counts
 from perception.primitives import quantile_linear
 from perception.segmentation import Cluster
 
@@ -70,7 +70,7 @@ def split_stacked(xy: np.ndarray, h: np.ndarray, cell_m: float = 0.005) -> tuple
     bins = np.arange(MIN_FACE_H_M, top - MIN_ABOVE_M + 0.004, 0.004)
     if len(bins) < 2:
         return None
-    counts, edges = np.histogram(tops, bins=bins)
+    counts, edges = histogram_counts(tops, bins), bins  # np.histogram's counts, compiled
     if counts.max() < MIN_FACE_CELLS:
         return None
     peak = int(np.argmax(counts))
