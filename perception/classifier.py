@@ -31,7 +31,7 @@ import numpy as np
 
 from msgs.errors import GloveboxError
 from perception.features import SCALAR_NAMES, ClusterFeatures, chi2_distance
-from perception.fit_kernels import chi2_nearest, row_totals
+from perception.fit_kernels import chi2_nearest_many, row_totals
 
 DEFAULT_MODEL_PATH = Path(__file__).with_name("model.npz")
 SIGMA_FLOOR = np.array([0.004, 0.005, 0.005, 0.004, 0.002, 0.005, 0.03, 0.03, 0.03, 0.03, 0.03])
@@ -144,7 +144,7 @@ class ObjectModels:
     def identify_many(self, features: list[ClusterFeatures]) -> list[Identification]:
         """The identification of each cluster's features (module docstring). The shape model is evaluated
         for all clusters at once (one (clusters, components, features) array) and the χ² nearest views of
-        each cluster's contenders in one compiled call (``fit_kernels.chi2_nearest``): a frame's clusters
+        each cluster's contenders in one compiled call (``fit_kernels.chi2_nearest_many``): a frame's clusters
         cost a few array operations, not a few per cluster."""
         if not features:
             return []
@@ -159,27 +159,31 @@ class ObjectModels:
         with np.errstate(divide="ignore", invalid="ignore"):  # a class without components scores -inf
             shape = top + np.log(np.column_stack([np.exp(comp[:, idx] - top[:, [c]]).sum(axis=1)
                                                   for c, idx in enumerate(self._comps_of)]))
+        # χ² only for classes the shape model leaves in the running (saves most of the cost)
+        contend = shape >= shape.max(axis=1, keepdims=True) - PREFILTER
+        cphs = np.ascontiguousarray(np.array([f.cph for f in features], dtype=np.float32))
+        chi, row = chi2_nearest_many(cphs, self._views_grouped, self._view_totals, self._view_starts, contend,
+                                     K_NEAREST)
+        score = shape - chi / self.tau
+        best = np.argmax(score, axis=1)
+        p = np.exp(score - score.max(axis=1, keepdims=True))
+        p /= p.sum(axis=1, keepdims=True)
+        # the best class's best shape component (the first of the largest) and its rms z-score
+        own = np.where(self.comp_class[None, :] == best[:, None], comp, -np.inf)
+        j = np.argmax(own, axis=1)
+        clusters = np.arange(len(features))
+        z_rms = np.sqrt(np.mean(zc[clusters, j] ** 2, axis=1))
+        chi_best = chi[clusters, best]
+        chi2_ratio = chi_best / self.chi2_max if self.chi2_max > 0 else np.zeros(len(features))
         out = []
-        for m, f in enumerate(features):
-            # χ² only for classes the shape model leaves in the running (saves most of the cost)
-            contenders = np.flatnonzero(shape[m] >= shape[m].max() - PREFILTER)
-            chi = np.full(len(self.labels), np.inf)
-            best_view = np.zeros(len(self.labels), dtype=np.int64)
-            mean_k, row = chi2_nearest(np.ascontiguousarray(f.cph, dtype=np.float32), self._views_grouped,
-                                       self._view_totals, self._view_starts, contenders, K_NEAREST)
-            chi[contenders] = mean_k
-            best_view[contenders] = self._view_order[row]
-            score = shape[m] - chi / self.tau
-            best = int(np.argmax(score))
-            p = np.exp(score - score.max())
-            p /= p.sum()
-            scores = {lab: float(s) for lab, s in zip(self.labels, score, strict=True)}
-            mine = self._comps_of[best]
-            z_rms = float(np.sqrt(np.mean(zc[m, mine[np.argmax(comp[m, mine])]] ** 2)))
-            chi2_ratio = float(chi[best] / self.chi2_max) if self.chi2_max > 0 else 0.0
-            if z_rms > self.z_max or chi[best] > self.chi2_max:
-                out.append(Identification("unknown", float(1.0 - p[best]), 0.0, scores, z_rms, chi2_ratio))
+        for m in range(len(features)):
+            b = int(best[m])
+            scores = dict(zip(self.labels, score[m].tolist(), strict=True))
+            if z_rms[m] > self.z_max or chi_best[m] > self.chi2_max:
+                out.append(Identification("unknown", float(1.0 - p[m, b]), 0.0, scores, float(z_rms[m]),
+                                          float(chi2_ratio[m])))
             else:
-                out.append(Identification(self.labels[best], float(p[best]), float(self.view_yaw[best_view[best]]),
-                                          scores, z_rms, chi2_ratio))
+                out.append(Identification(self.labels[b], float(p[m, b]),
+                                          float(self.view_yaw[self._view_order[row[m, b]]]), scores,
+                                          float(z_rms[m]), float(chi2_ratio[m])))
         return out

@@ -195,12 +195,20 @@ def warm_up() -> None:
     band_circles(np.ascontiguousarray(xy), np.ones(4), 1.0, 3.0, 0.0, 800)
     views = np.ones((2, 3), dtype=np.float32)
     chi2_nearest(np.ones(3, dtype=np.float32), views, row_totals(views), np.array([0, 2]), np.array([0]), 3)
+    chi2_nearest_many(np.ones((1, 3), dtype=np.float32), views, row_totals(views), np.array([0, 2]),
+                      np.ones((1, 1), dtype=np.bool_), 3)
     ring = np.array([[np.cos(a), np.sin(a)] for a in np.linspace(0.0, 6.0, 12)])
     circle_ransac(ring, np.array([[0, 4, 8]]), 0.004, 0.25)
     rectangle_calipers(convex_hull(ring))
     bounds = np.array([[1.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
     envelope_fit(ring, np.ones(12), np.array([0.0, 1.0]), np.array([0]), bounds, bounds, 0.04)
     histogram_counts(np.ones(3), np.array([0.0, 1.0, 2.0]))
+    nearest_gap(np.ascontiguousarray(xy), np.array([0, 1]), np.array([2, 3]), 0.5)
+    # the refill with the dtypes of a frame: uint16 depth, float32 rays and plane, ndimage's int32 labels
+    grid = np.ones((2, 2), dtype=np.int32)
+    refill_points(np.ones((2, 2), dtype=np.uint16), np.ones((4, 3), dtype=np.float32), np.zeros(3, dtype=np.float32),
+                  np.array([0.0, 0.0, 1.0], dtype=np.float32), np.float32(0.0), np.array([[0, 2, 0, 2]]),
+                  np.array([1]), grid, np.zeros(2), 0.005, 0.012, 0.6)
     axial_centre(ring, np.ones(12), 0.0, 2.0, 3.0, 0.0, 1.0, 800)
     box = np.array([-1.0, -1.0, -1.0], dtype=np.float32), np.array([1.0, 1.0, 1.0], dtype=np.float32)
     rays = np.ones((4, 3), dtype=np.float32)
@@ -732,3 +740,20 @@ def axial_centre(xy, h, z_lo, z_hi, view_x, view_y, radius, max_points):
                 j += 1
     cx, cy = circle_centre_known_radius(pts, radius, c0x, c0y, 5)
     return True, cx, cy, r_free
+
+
+@njit(cache=True)
+def chi2_nearest_many(cphs, views, totals, starts, contend, k):
+    """``chi2_nearest`` for each row of ``cphs`` (M, bins) over the classes where ``contend`` (M, classes)
+    holds. Returns (mean χ² of the k nearest views (M, classes), inf where not contending; nearest row
+    (M, classes), -1 there)."""
+    m, n_classes = contend.shape
+    chi = np.full((m, n_classes), np.inf)
+    rows = np.full((m, n_classes), -1, dtype=np.int64)
+    for i in range(m):
+        classes = np.flatnonzero(contend[i])
+        mean_k, nearest = chi2_nearest(cphs[i], views, totals, starts, classes, k)
+        for j in range(classes.shape[0]):
+            chi[i, classes[j]] = mean_k[j]
+            rows[i, classes[j]] = nearest[j]
+    return chi, rows

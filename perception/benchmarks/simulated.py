@@ -126,6 +126,10 @@ class SimulatedBenchReport(msgspec.Struct, kw_only=True):
     simulator_fps_median: float | None
     confusions: dict[str, int]
     clutter: list[ClutterRow] = []
+    #: clutter: the per-object cost, (median ms at the most objects - at the fewest) / (difference in objects),
+    #: wall and CPU time (``per_object_cost``)
+    per_object_ms: float | None = None
+    per_object_cpu_ms: float | None = None
     calibration: CalibrationResult | None = None
     open3d_prototype_frame_ms: float = OPEN3D_PROTOTYPE_FRAME_MS
     sensor_period_ms: float = SENSOR_PERIOD_MS
@@ -160,6 +164,16 @@ class SimulatedBenchReport(msgspec.Struct, kw_only=True):
             for r in self.clutter:
                 rows.append(f"  {r.objects_per_frame} objects, per stage (median ms): "
                             + ", ".join(f"{k} {v:.1f}" for k, v in r.stage_ms_median.items()))
+            if self.per_object_ms is not None:
+                lo, hi = self.clutter[0], self.clutter[-1]
+                cpu = self.per_object_cpu_ms if self.per_object_cpu_ms is not None else math.nan
+                rows.append(f"per-object cost (slope of the median frame time, {lo.objects_per_frame} -> "
+                            f"{hi.objects_per_frame} objects): {self.per_object_ms:.2f} ms/object wall, "
+                            f"{cpu:.2f} ms/object CPU")
+                total = sum(hi.stage_ms_median.values()) or math.nan
+                rows.append(f"  at {hi.objects_per_frame} objects, share of the stage medians: "
+                            + ", ".join(f"{k} {v:.1f} ms ({100 * v / total:.0f} %)"
+                                        for k, v in hi.stage_ms_median.items()))
             return "\n".join(rows)
         pe, re, ye, f = (_nan_for_none(e) for e in (self.position_error_mm, self.radius_error_mm,
                                                      self.yaw_error_deg, self.frame_ms))
@@ -228,7 +242,8 @@ def run(options: SimulatedBenchOptions = SimulatedBenchOptions(), progress: bool
             missed=sum(r.visible_objects - r.found for r in rows), phantoms=0,
             position_error_mm=_percentiles([]), radius_error_mm=_percentiles([]), yaw_error_deg=_percentiles([]),
             frame_ms=_percentiles([]), stage_ms_median={}, simulator_fps_median=None, confusions={},
-            clutter=rows)
+            clutter=rows, per_object_ms=per_object_cost(rows, "median_ms"),
+            per_object_cpu_ms=per_object_cost(rows, "cpu_median_ms"))
     tally = _Tally()
     seed = options.seed
     rng = np.random.default_rng(seed + 99)
@@ -248,6 +263,18 @@ def run(options: SimulatedBenchOptions = SimulatedBenchOptions(), progress: bool
             if i == 0:
                 _score(tally, sim.truth(), res.objects, catalog)
     return _report(tally, options.scenes)
+
+
+def per_object_cost(rows: list[ClutterRow], field_name: str) -> float | None:
+    """(t_n - t_1) / (n - 1) ms per object between the rows with the fewest and the most objects, t the
+    rows' ``field_name`` (a median frame time, ms); None with fewer than two object counts."""
+    if len(rows) < 2:
+        return None
+    lo, hi = min(rows, key=lambda r: r.objects_per_frame), max(rows, key=lambda r: r.objects_per_frame)
+    a, b = getattr(lo, field_name), getattr(hi, field_name)
+    if a is None or b is None or hi.objects_per_frame == lo.objects_per_frame:
+        return None
+    return (b - a) / (hi.objects_per_frame - lo.objects_per_frame)
 
 
 def _clutter_row(n: int, options: SimulatedBenchOptions, perception: Perception, catalog,
