@@ -309,6 +309,40 @@ def _nearest_ranks(a, q_lo, q_hi):
 
 
 @njit(cache=True)
+def _sector_exact(x, y, sectors):
+    """⌊(atan2(y, x) mod 2π) / 2π · sectors⌋ mod sectors: the sector of direction (x, y)."""
+    two_pi = 2 * math.pi
+    ang = math.atan2(y, x) % two_pi
+    return int(math.floor(ang / two_pi * sectors)) % sectors
+
+
+@njit(cache=True)
+def _sector(x, y, bx, by, sectors, quarter):
+    """``_sector_exact`` without the arctangent: the quadrant from the signs, then a binary search over its
+    ``quarter`` = sectors / 4 sector boundaries (unit vectors (bx, by)[j] at angle 2πj/sectors) by the sign
+    of the cross product b_j × p. A direction within 1e-9 rad of a boundary or an axis (the arctangent's
+    rounding is ~1e-16) takes ``_sector_exact``, so the sector is always the arctangent's; several times
+    cheaper per point. ``quarter`` 0 (sectors not a multiple of 4): always ``_sector_exact``."""
+    eps = 1e-9 * max(abs(x), abs(y))
+    if quarter == 0 or abs(x) <= eps or abs(y) <= eps:
+        return _sector_exact(x, y, sectors)
+    if x > 0:
+        lo = 0 if y > 0 else 3 * quarter
+    else:
+        lo = quarter if y > 0 else 2 * quarter
+    hi = lo + quarter
+    while hi - lo > 1:  # invariant: p is counter-clockwise of boundary lo and clockwise of boundary hi
+        mid = (lo + hi) // 2
+        if bx[mid] * y - by[mid] * x >= 0:
+            lo = mid
+        else:
+            hi = mid
+    if abs(bx[lo] * y - by[lo] * x) <= eps or abs(bx[lo + 1] * y - by[lo + 1] * x) <= eps:
+        return _sector_exact(x, y, sectors)
+    return lo
+
+
+@njit(cache=True)
 def view_histogram(xy, h, azimuth, slices, sectors):
     """The CPH of ``perception.features.cluster_features`` in one pass: view-frame coordinates
     q = R(azimuth) p, the 1 %/99 % quantile box of q and the 99 % height H; each point's sector
@@ -330,12 +364,17 @@ def view_histogram(xy, h, azimuth, slices, sectors):
     b0 = (lo0 + hi0) / 2
     b1 = (lo1 + hi1) / 2
     counts = np.zeros(slices * sectors, dtype=np.float32)
-    two_pi = 2 * math.pi
     hmax = max(height, 1e-3)
+    bx = np.empty(sectors + 1)
+    by = np.empty(sectors + 1)
+    for j in range(sectors + 1):
+        bx[j] = math.cos(2 * math.pi * j / sectors)
+        by[j] = math.sin(2 * math.pi * j / sectors)
+    quarter = sectors // 4 if sectors % 4 == 0 else 0
+    f_slices = float(slices)
     for k in range(n):
-        ang = math.atan2(qb[k] - b1, qa[k] - b0) % two_pi
-        sec = int(math.floor(ang / two_pi * sectors)) % sectors
-        sl = int(h[k] / hmax * slices)
+        sec = _sector(qa[k] - b0, qb[k] - b1, bx, by, sectors, quarter)
+        sl = int(h[k] / hmax * f_slices)
         sl = min(max(sl, 0), slices - 1)
         counts[sl * sectors + sec] += 1
     total = max(counts.sum(), np.float32(1.0))
