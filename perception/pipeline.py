@@ -7,7 +7,9 @@ frame well inside the Kinect's 33 ms (the open3d voxel + RANSAC + DBSCAN prototy
    (stride 2: 76,800 of 307,200 pixels), with the unit-depth rays cached per camera, so this is one
    multiply-add: p_base = R (z · [(u - cx)/fx, (v - cy)/fy, 1]) + t. At 1 m a stride-2 sample is
    3.8 mm apart, still > 100 points on the smallest object.
-2. crop: keep points inside the glovebox interior (``GloveboxConfig``), 2 cm off the walls.
+2. crop: keep points inside the glovebox interior (``GloveboxConfig``), 2 cm off the walls (in the same
+   compiled pass as the back-projection, ``perception.fit_kernels.backproject_in_box``: its time is in
+   the ``backproject`` lap).
 3. floor (``perception.support_plane.floor_plane``): RANSAC near the floor the camera pose predicts.
    Heights above the floor: h = n·p + d.
 4. cluster (``perception.segmentation``): 8-connected components of a 5 mm occupancy grid on the
@@ -22,7 +24,14 @@ frame well inside the Kinect's 33 ms (the open3d voxel + RANSAC + DBSCAN prototy
 ``from_points`` (a cloud of unknown pose: a file): the support plane is found by RANSAC over the whole
 cloud (``perception.support_plane.find_support_plane``), its normal oriented towards the sensor at the
 file's origin; points are moved into a plane frame (z = normal) and run through stages 4–7; positions
-come back in the file's frame, ``axis`` = the plane normal.
+come back in the file's frame, ``axis`` = the plane normal. The passes over the whole cloud (finite
+points, the plane's statistics, the plane-frame transform and height split) are compiled
+(``perception.cloud_kernels``): a 640x480 cloud costs ~35 ms of CPU instead of ~200 ms.
+
+Per-object cost: everything that runs once per cluster is either one compiled call per cluster (features,
+pose fits, the envelope check, circle RANSAC, hull) or batched over the frame's clusters (identification),
+so a 16-object frame costs ~1 ms of CPU per object more than a 1-object frame (``glovebox bench perception
+--clutter`` states it).
 
 Nothing here raises on bad input: an empty, all-NaN or all-zero frame, no plane, or a pose that sees
 no floor gives a ``PerceptionResult`` with no objects and a ``reason``.

@@ -90,9 +90,10 @@ def segment(xy: np.ndarray, h: np.ndarray, view_xy: np.ndarray | None = None, ce
         return None, []
     pxy = xy[above].astype(np.float64)
     cell = cell_m
-    origin = pxy.min(axis=0) - cell
+    # per column: the same values as min/max over axis 0, without numpy's strided (N, 2) reduction
+    origin = np.array([pxy[:, 0].min(), pxy[:, 1].min()]) - cell
     ij = np.floor((pxy - origin) / cell).astype(np.int64)
-    shape = ij.max(axis=0) + 2
+    shape = np.array([ij[:, 0].max(), ij[:, 1].max()]) + 2
     if shape[0] * shape[1] > 25_000_000:
         return None, []
     flat = ij[:, 0] * shape[1] + ij[:, 1]
@@ -100,7 +101,8 @@ def segment(xy: np.ndarray, h: np.ndarray, view_xy: np.ndarray | None = None, ce
     labels, count = ndimage.label(occupied, structure=np.ones((3, 3), dtype=bool))
     merges = _Merges()
     point_label = labels.reshape(-1)[flat]
-    order = np.argsort(point_label, kind="stable")
+    # stable: each component's points in input order; as uint16 numpy sorts by radix, O(N)
+    order = np.argsort(point_label.astype(np.uint16) if count < 65536 else point_label, kind="stable")
     sizes = np.bincount(point_label, minlength=count + 1)
     starts = np.concatenate([[0], np.cumsum(sizes)])
     members = {lab: order[starts[lab]:starts[lab + 1]] for lab in range(1, count + 1) if sizes[lab] > 0}

@@ -20,6 +20,8 @@ DATA_DIR holds (the repository ships one in ``perception/data/real/``; its READM
 
 from __future__ import annotations
 
+import math
+import time
 from pathlib import Path
 from typing import Any
 
@@ -82,7 +84,9 @@ class RealCloudsBenchReport(msgspec.Struct, kw_only=True):
                      f"{mo['labelled_detections']} with a catalog label, {mo['false_identifications']} of them "
                      f"false (the labelled object's own sizes or primitive disagree with the entry); "
                      f"ECE of the labels' confidences {mo['label_ece']:.3f} (none is a catalog object); "
-                     f"median {mo['frame_ms_median']:.0f} ms per cloud")
+                     f"median {mo['frame_ms_median']:.0f} ms per cloud "
+                     f"({mo.get('cpu_ms_median', math.nan):.0f} ms CPU; "
+                     + ", ".join(f"{k} {v:.1f}" for k, v in mo.get("stage_ms_median", {}).items()) + ")")
         if mo.get("classifier_labels"):
             lines.append(f"  before the open-set check the classifier labelled {mo['classifier_labels']} of them "
                          f"(all wrong): calibrated P(right) median {mo['classifier_confidence_median']:.3f}, "
@@ -210,11 +214,14 @@ def mosd(data_dir: Path, perception: Perception) -> dict:
         pts = np.column_stack([fields["x"], fields["y"], fields["z"]]).astype(np.float64)
         obj_id = fields["label"].astype(np.int64) // 10
         timer = StageTimer()
+        cpu0 = time.process_time()
         clusters, frame, reason = perception.cloud_clusters(pts, timer)
         detections = []
         if clusters:
             view_xy = ((np.zeros(3) - frame[:, 3]) @ frame[:, :3])[:2]
             detected = perception.identify(clusters, view_xy, timer)
+        cpu_ms = (time.process_time() - cpu0) * 1e3
+        if clusters:
             detections = [_judge_detection(o, c, pts, obj_id, frame, perception) for o, c in zip(detected, clusters,
                                                                                                  strict=True)]
             classifier_conf += _classifier_confidences(clusters, view_xy, perception)
@@ -245,7 +252,8 @@ def mosd(data_dir: Path, perception: Perception) -> dict:
         out[f.stem] = {"pass": ok, "objects": objects, "clusters": len(clusters), "reason": reason,
                        "labelled": labelled, "unknown": len(detections) - len(labelled),
                        "confidences": [d["confidence"] for d in detections],
-                       "frame_ms": round(sum(timer.ms.values()), 1)}
+                       "frame_ms": round(sum(timer.ms.values()), 1), "cpu_ms": round(cpu_ms, 1),
+                       "stage_ms": {k: round(v, 2) for k, v in timer.ms.items()}}
     labelled = [d for sc in out.values() for d in sc["labelled"]]
     # none of the mOSD objects is a catalog object: every label is wrong, and its confidence should say so
     from perception.confidence import expected_calibration_error
@@ -259,7 +267,11 @@ def mosd(data_dir: Path, perception: Perception) -> dict:
             "classifier_labels": len(classifier_conf),
             "classifier_ece": round(expected_calibration_error(classifier_conf, [False] * len(classifier_conf)), 4),
             "classifier_confidence_median": float(np.median(classifier_conf)) if classifier_conf else None,
-            "frame_ms_median": float(np.median([sc["frame_ms"] for sc in out.values()]))}
+            "frame_ms_median": float(np.median([sc["frame_ms"] for sc in out.values()])),
+            # CPU time of this process per cloud: less sensitive than the wall time to other work on the machine
+            "cpu_ms_median": float(np.median([sc["cpu_ms"] for sc in out.values()])),
+            "stage_ms_median": {k: float(np.median([sc["stage_ms"].get(k, 0.0) for sc in out.values()]))
+                                for k in dict.fromkeys(k for sc in out.values() for k in sc["stage_ms"])}}
 
 
 def _classifier_confidences(clusters, view_xy: np.ndarray, perception: Perception) -> list[float]:
