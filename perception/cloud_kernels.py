@@ -18,15 +18,20 @@ from numba import njit
 
 @njit(cache=True)
 def finite_rows(points):
-    """Indices of the rows of ``points`` (N, 3) whose three coordinates are all finite."""
+    """(indices of the rows of ``points`` (N, 3) whose three coordinates are all finite, whether every other
+    row holds a NaN)."""
     n = points.shape[0]
     out = np.empty(n, dtype=np.int64)
     m = 0
+    all_nan = True
     for k in range(n):
-        if math.isfinite(points[k, 0]) and math.isfinite(points[k, 1]) and math.isfinite(points[k, 2]):
+        x, y, z = points[k, 0], points[k, 1], points[k, 2]
+        if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
             out[m] = k
             m += 1
-    return out[:m]
+        elif not (math.isnan(x) or math.isnan(y) or math.isnan(z)):
+            all_nan = False
+    return out[:m], all_nan
 
 
 @njit(cache=True)

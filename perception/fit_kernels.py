@@ -572,9 +572,38 @@ def _cross(o0, o1, a0, a1, b0, b1):
 def convex_hull(xy):
     """Vertices of the convex hull of ``xy`` (N, 2), counter-clockwise, collinear points dropped (Andrew's
     monotone chain); fewer than 3 rows when the points are collinear."""
-    n = xy.shape[0]
-    order = np.argsort(xy[:, 1], kind="mergesort")
-    order = order[np.argsort(xy[order, 0], kind="mergesort")]  # by x, ties by y
+    # Akl-Toussaint: a point strictly inside the quadrilateral of the extreme points (leftmost, lowest,
+    # rightmost, highest) is no hull vertex, so it is dropped before the sort (most of a big cluster)
+    m_all = xy.shape[0]
+    ex = np.zeros(4, dtype=np.int64)
+    for k in range(m_all):
+        if xy[k, 0] < xy[ex[0], 0]:
+            ex[0] = k
+        if xy[k, 1] < xy[ex[1], 1]:
+            ex[1] = k
+        if xy[k, 0] > xy[ex[2], 0]:
+            ex[2] = k
+        if xy[k, 1] > xy[ex[3], 1]:
+            ex[3] = k
+    # "strictly" with a margin far above the cross products' rounding: a point that close to an edge is kept
+    extent = max(xy[ex[2], 0] - xy[ex[0], 0], xy[ex[3], 1] - xy[ex[1], 1])
+    margin = 1e-9 * extent * extent
+    keep = np.empty(m_all, dtype=np.int64)
+    n = 0
+    for k in range(m_all):
+        inside = True
+        for e in range(4):
+            a, b = ex[e], ex[(e + 1) % 4]
+            if _cross(xy[a, 0], xy[a, 1], xy[b, 0], xy[b, 1], xy[k, 0], xy[k, 1]) <= margin:
+                inside = False
+                break
+        if not inside:
+            keep[n] = k
+            n += 1
+    keep = keep[:n]
+    sub = xy[keep]
+    order = np.argsort(sub[:, 1], kind="mergesort")
+    order = keep[order[np.argsort(sub[order, 0], kind="mergesort")]]  # by x, ties by y
     hull = np.empty(2 * n, dtype=np.int64)
     k = 0
     for i in range(n):

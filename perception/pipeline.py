@@ -207,14 +207,17 @@ class Perception:
         except (ValueError, TypeError) as exc:
             return [], frame, f"bad point cloud: {exc}"
         pts = np.ascontiguousarray(pts)
-        finite = finite_rows(pts)
-        if len(finite) < len(pts):
-            pts = pts[finite]
+        finite, only_nan = finite_rows(pts)
+        # a row with a NaN is in none of the compiled passes' counts and masks (every comparison with NaN is
+        # false), so an organised cloud's NaN rows need not be copied out; only a row with an infinity does
+        rows = finite
+        if len(finite) < len(pts) and not only_nan:
+            pts, rows = pts[finite], None
         timer.lap("backproject")
-        if len(pts) < 100:
-            return [], frame, f"too few finite points ({len(pts)})"
+        if len(finite) < 100:
+            return [], frame, f"too few finite points ({len(finite)})"
         sensor = np.zeros(3) if sensor_origin_m is None else np.asarray(sensor_origin_m, dtype=float)
-        plane, reason = support_plane(pts, sensor_m=sensor)
+        plane, reason = support_plane(pts, sensor_m=sensor, rows=rows)
         timer.lap("floor")
         if plane is None:
             return [], frame, reason
@@ -234,7 +237,7 @@ class Perception:
                 return [], frame, f"no objects on the support plane ({len(off)} clusters beyond its edge)"
         timer.lap("cluster")
         for c in clusters:
-            c.index = finite[above[c.index]]
+            c.index = above[c.index] if rows is not None else finite[above[c.index]]
         if not clusters:
             return [], frame, "no objects above the support plane"
         return clusters, frame, ""

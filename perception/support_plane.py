@@ -56,8 +56,11 @@ def find_support_plane(points: np.ndarray, threshold_m: float = 0.01, seed: int 
 
 
 def support_plane(points: np.ndarray, threshold_m: float = 0.01, seed: int = 0,
-                  sensor_m: np.ndarray | None = None) -> tuple[tuple[np.ndarray, float] | None, str]:
+                  sensor_m: np.ndarray | None = None,
+                  rows: np.ndarray | None = None) -> tuple[tuple[np.ndarray, float] | None, str]:
     """((n, d), "") of the dominant plane of ``points`` (N, 3) m, or (None, reason with the numbers).
+    ``rows``: the indices of the points to use (the finite ones) when every other row holds a NaN (a NaN row
+    is in no count, so the cloud need not be copied without them); None = all rows.
 
     open3d's RANSAC ``segment_plane`` (seeded, 500 iterations, ``threshold_m``) on at most
     ``RANSAC_MAX_POINTS`` of the points (a seeded random subset: a 640x480 cloud costs ~1 s otherwise and
@@ -69,12 +72,13 @@ def support_plane(points: np.ndarray, threshold_m: float = 0.01, seed: int = 0,
     itself, which holds less than that, has the rest of the object behind it, or is smaller than the rest."""
     import open3d as o3d
 
-    n_all = len(points)
+    n_all = len(points) if rows is None else len(rows)
     if n_all < 50:
         return None, f"no support plane: {n_all} points"
-    sample = points
+    sample = points if rows is None else points[rows]
     if n_all > RANSAC_MAX_POINTS:
-        sample = points[np.random.default_rng(seed).choice(n_all, RANSAC_MAX_POINTS, replace=False)]
+        pick = np.random.default_rng(seed).choice(n_all, RANSAC_MAX_POINTS, replace=False)
+        sample = points[pick if rows is None else rows[pick]]
     o3d.utility.random.seed(seed)
     pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(sample))
     try:

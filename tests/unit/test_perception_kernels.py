@@ -152,8 +152,11 @@ def _cloud():
 
 def test_cloud_passes_match_numpy():
     pts = _cloud()
-    fin = finite_rows(pts)
-    assert np.array_equal(fin, np.flatnonzero(np.all(np.isfinite(pts), axis=1)))
+    fin, all_nan = finite_rows(pts)
+    assert np.array_equal(fin, np.flatnonzero(np.all(np.isfinite(pts), axis=1))) and all_nan
+    with_inf = pts.copy()
+    with_inf[5] = (np.inf, 0.0, 0.0)
+    assert not finite_rows(with_inf)[1] and len(finite_rows(with_inf)[0]) == len(fin) - 1
     p = pts[fin]
     n, d = np.array([0.0, 0.0, 1.0]), 0.0
     frame = plane_frame(n, d)
