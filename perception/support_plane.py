@@ -39,7 +39,9 @@ def floor_plane(points: np.ndarray, floor_z: float) -> tuple[tuple[np.ndarray, f
 
 
 #: At most this many points go into the RANSAC of a cloud; the plane is then re-fitted on all inliers.
-RANSAC_MAX_POINTS = 20_000
+#: 10,000 (was 20,000: half the RANSAC time, ~3 ms of a real 640x480 cloud; after the refit on every inlier
+#: the plane moves by ~1e-5 and the objects of the PCL, LMS400 and mOSD clouds keep their labels and primitives).
+RANSAC_MAX_POINTS = 10_000
 #: A support plane holds at least this share of a cloud's points.
 MIN_SUPPORT_SHARE = 0.25
 #: Cell (metres) of the grids that measure the plane's extent and the footprint of what stands on it.
