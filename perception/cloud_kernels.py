@@ -65,77 +65,86 @@ def inlier_scatter(points, n, d, threshold):
 
 
 @njit(cache=True)
-def _distinct_cells(i, j, mask, count):
-    """Distinct (i, j) cells among the rows where ``mask``; -1 when their bounding grid exceeds 50M cells."""
-    if count == 0:
-        return 0
-    i0 = j0 = np.iinfo(np.int64).max
-    i1 = j1 = np.iinfo(np.int64).min
-    for k in range(i.shape[0]):
-        if mask[k]:
-            i0 = min(i0, i[k])
-            i1 = max(i1, i[k])
-            j0 = min(j0, j[k])
-            j1 = max(j1, j[k])
-    w = j1 - j0 + 1
-    if (i1 - i0 + 1) * w > 50_000_000:
-        return -1
-    grid = np.zeros((i1 - i0 + 1) * w, dtype=np.bool_)
-    cells = 0
-    for k in range(i.shape[0]):
-        if mask[k]:
-            f = (i[k] - i0) * w + (j[k] - j0)
-            if not grid[f]:
-                grid[f] = True
-                cells += 1
-    return cells
-
-
-@njit(cache=True)
 def plane_statistics(points, n, d, threshold, above_m, below_m, frame, cell):
-    """The support-plane test's numbers (``perception.support_plane.support_plane``) in one pass: signed
-    distance s = n·p + d per point; (points with |s| < ``threshold``, points with s < -``below_m``,
-    distinct ``cell`` cells of the plane-frame xy ((p - o)·e1, (p - o)·e2; ``frame`` = [e1 e2 n | o]) of the
-    inliers, and of the points with s > ``above_m``). A cell count is -1 when its grid would exceed 50M
-    cells (the caller counts those in numpy)."""
+    """The support-plane test's numbers (``perception.support_plane.support_plane``): signed distance
+    s = n·p + d per point; (points with |s| < ``threshold``, points with s < -``below_m``, distinct ``cell``
+    cells of the plane-frame xy ((p - o)·e1, (p - o)·e2; ``frame`` = [e1 e2 n | o]) of the inliers, and of
+    the points with s > ``above_m``). Two passes (the cells' bounds, then a grid per set), no per-point
+    array. A cell count is -1 when its grid would exceed 50M cells (the caller counts those in numpy)."""
     m = points.shape[0]
-    ii = np.empty(m, dtype=np.int64)
-    jj = np.empty(m, dtype=np.int64)
-    on = np.zeros(m, dtype=np.bool_)
-    above = np.zeros(m, dtype=np.bool_)
     n_on = n_below = n_above = 0
+    big = np.iinfo(np.int64).max
+    lo_i = np.full(2, big)
+    lo_j = np.full(2, big)
+    hi_i = np.full(2, -big)
+    hi_j = np.full(2, -big)
     o0, o1, o2 = frame[0, 3], frame[1, 3], frame[2, 3]
-    for k in range(m):
-        s = points[k, 0] * n[0] + points[k, 1] * n[1] + points[k, 2] * n[2] + d
-        if abs(s) < threshold:
-            on[k] = True
-            n_on += 1
-        if s < -below_m:
-            n_below += 1
-        if s > above_m:
-            above[k] = True
-            n_above += 1
-        if on[k] or above[k]:
+    for rep in range(2):
+        if rep == 1:  # the grids, now that their bounds are known
+            sizes = np.zeros(2, dtype=np.int64)
+            for g in range(2):
+                if hi_i[g] >= lo_i[g]:
+                    sizes[g] = (hi_i[g] - lo_i[g] + 1) * (hi_j[g] - lo_j[g] + 1)
+            if sizes[0] > 50_000_000 or sizes[1] > 50_000_000:
+                return n_on, n_below, -1, -1
+            grid_on = np.zeros(sizes[0], dtype=np.bool_)
+            grid_above = np.zeros(sizes[1], dtype=np.bool_)
+            cells = np.zeros(2, dtype=np.int64)
+        for k in range(m):
+            s = points[k, 0] * n[0] + points[k, 1] * n[1] + points[k, 2] * n[2] + d
+            on = abs(s) < threshold
+            above = s > above_m
+            if rep == 0:
+                if on:
+                    n_on += 1
+                if s < -below_m:
+                    n_below += 1
+                if above:
+                    n_above += 1
+            if not (on or above):
+                continue
             q0, q1, q2 = points[k, 0] - o0, points[k, 1] - o1, points[k, 2] - o2
             x = q0 * frame[0, 0] + q1 * frame[1, 0] + q2 * frame[2, 0]
             y = q0 * frame[0, 1] + q1 * frame[1, 1] + q2 * frame[2, 1]
-            ii[k] = int(math.floor(x / cell))
-            jj[k] = int(math.floor(y / cell))
-    return n_on, n_below, _distinct_cells(ii, jj, on, n_on), _distinct_cells(ii, jj, above, n_above)
+            i = int(math.floor(x / cell))
+            j = int(math.floor(y / cell))
+            for g in range(2):
+                if (g == 0 and not on) or (g == 1 and not above):
+                    continue
+                if rep == 0:
+                    lo_i[g] = min(lo_i[g], i)
+                    hi_i[g] = max(hi_i[g], i)
+                    lo_j[g] = min(lo_j[g], j)
+                    hi_j[g] = max(hi_j[g], j)
+                else:
+                    f = (i - lo_i[g]) * (hi_j[g] - lo_j[g] + 1) + (j - lo_j[g])
+                    grid = grid_on if g == 0 else grid_above
+                    if not grid[f]:
+                        grid[f] = True
+                        cells[g] += 1
+    return n_on, n_below, cells[0], cells[1]
 
 
 @njit(cache=True)
 def plane_frame_split(points, frame, min_h, max_h, band):
     """Every point in the plane frame ``frame`` = [e1 e2 n | o] (local = (p - o)·[e1 e2 n]), split as the
     cloud pipeline uses them: (indices, xy (M, 2), h (M,)) of the points with ``min_h`` < h < ``max_h``
-    (what stands on the plane) and xy (K, 2) of those with |h| < ``band`` (the plane itself)."""
+    (what stands on the plane) and xy (K, 2) of those with |h| < ``band`` (the plane itself). Two passes
+    (count, then fill), so the outputs are allocated at their size."""
     m = points.shape[0]
-    idx = np.empty(m, dtype=np.int64)
-    xy = np.empty((m, 2))
-    hs = np.empty(m)
-    near = np.empty((m, 2))
-    a = b = 0
     o0, o1, o2 = frame[0, 3], frame[1, 3], frame[2, 3]
+    n_in = n_flat = 0
+    for k in range(m):
+        h = (points[k, 0] - o0) * frame[0, 2] + (points[k, 1] - o1) * frame[1, 2] + (points[k, 2] - o2) * frame[2, 2]
+        if h > min_h and h < max_h:
+            n_in += 1
+        if abs(h) < band:
+            n_flat += 1
+    idx = np.empty(n_in, dtype=np.int64)
+    xy = np.empty((n_in, 2))
+    hs = np.empty(n_in)
+    near = np.empty((n_flat, 2))
+    a = b = 0
     for k in range(m):
         q0, q1, q2 = points[k, 0] - o0, points[k, 1] - o1, points[k, 2] - o2
         h = q0 * frame[0, 2] + q1 * frame[1, 2] + q2 * frame[2, 2]
@@ -155,7 +164,7 @@ def plane_frame_split(points, frame, min_h, max_h, band):
             near[b, 0] = x
             near[b, 1] = y
             b += 1
-    return idx[:a], xy[:a], hs[:a], near[:b]
+    return idx, xy, hs, near
 
 
 @njit(cache=True)
