@@ -7,7 +7,9 @@ frame well inside the Kinect's 33 ms (the open3d voxel + RANSAC + DBSCAN prototy
    (stride 2: 76,800 of 307,200 pixels), with the unit-depth rays cached per camera, so this is one
    multiply-add: p_base = R (z · [(u - cx)/fx, (v - cy)/fy, 1]) + t. At 1 m a stride-2 sample is
    3.8 mm apart, still > 100 points on the smallest object.
-2. crop: keep points inside the glovebox interior (``GloveboxConfig``), 2 cm off the walls.
+2. crop: keep points inside the glovebox interior (``GloveboxConfig``), 2 cm off the walls (in the same
+   compiled pass as the back-projection, ``perception.fit_kernels.backproject_in_box``: its time is in
+   the ``backproject`` lap).
 3. floor (``perception.support_plane.floor_plane``): RANSAC near the floor the camera pose predicts.
    Heights above the floor: h = n·p + d.
 4. cluster (``perception.segmentation``): 8-connected components of a 5 mm occupancy grid on the
@@ -22,7 +24,14 @@ frame well inside the Kinect's 33 ms (the open3d voxel + RANSAC + DBSCAN prototy
 ``from_points`` (a cloud of unknown pose: a file): the support plane is found by RANSAC over the whole
 cloud (``perception.support_plane.find_support_plane``), its normal oriented towards the sensor at the
 file's origin; points are moved into a plane frame (z = normal) and run through stages 4–7; positions
-come back in the file's frame, ``axis`` = the plane normal.
+come back in the file's frame, ``axis`` = the plane normal. The passes over the whole cloud (finite
+points, the plane's statistics, the plane-frame transform and height split) are compiled
+(``perception.cloud_kernels``): a 640x480 cloud costs ~35 ms of CPU instead of ~200 ms.
+
+Per-object cost: everything that runs once per cluster is either one compiled call per cluster (features,
+pose fits, the envelope check, circle RANSAC, hull) or batched over the frame's clusters (identification),
+so a 16-object frame costs ~1 ms of CPU per object more than a 1-object frame (``glovebox bench perception
+--clutter`` states it).
 
 Nothing here raises on bad input: an empty, all-NaN or all-zero frame, no plane, or a pose that sees
 no floor gives a ``PerceptionResult`` with no objects and a ``reason``.
@@ -42,12 +51,14 @@ from msgs.geometry import Pose
 from msgs.header import Header
 from msgs.objects import DetectedObject, ObjectList
 from perception.classifier import ObjectModels
+from perception.cloud_kernels import finite_rows, plane_frame_split
+from perception.cloud_kernels import warm_up as warm_up_cloud_kernels
 from perception.confidence import ConfidenceCalibration, calibration_path_for
 from perception.depth_backprojection import DepthRays, backproject_depth
 from perception.fit_kernels import warm_up
 from perception.identification import identify_clusters
 from perception.refill import refill_clusters
-from perception.segmentation import Cluster, OccupancyGrid, segment
+from perception.segmentation import MAX_HEIGHT_M, Cluster, OccupancyGrid, segment
 from perception.split_stacked import split_stacked_clusters
 from perception.stage_timer import StageTimer
 from perception.support_plane import find_support_plane, floor_plane, plane_frame, support_extent, support_plane
@@ -106,6 +117,7 @@ class Perception:
             self.calibration = None
         self._rays = DepthRays()
         warm_up()  # numba compile / cache load of the fit kernels here, not in the first frame
+        warm_up_cloud_kernels()
 
     # ---- depth frames (known camera pose) ----------------------------------------------------
     def from_depth(self, depth_mm: np.ndarray, intrinsics: CameraIntrinsics, camera_pose: Pose,
@@ -131,20 +143,17 @@ class Perception:
         reason when there are none). Training calls this too, so it learns from the same clusters."""
         timer = timer or StageTimer()
         none = (np.array([0.0, 0.0, 1.0]), 0.0)
-        try:
-            points, pixels = backproject_depth(depth_mm, k, pose, self.stride, self._rays)
-        except (ValueError, TypeError, GloveboxError) as exc:
-            return [], none, f"bad depth frame: {exc}"
-        timer.lap("backproject")
-        if len(points) == 0:
-            return [], none, "no valid depth readings"
         lo = np.array(self.glovebox.interior_min, dtype=np.float32) + 0.02
         hi = np.array(self.glovebox.interior_max, dtype=np.float32) - 0.02
         lo[2] = self.glovebox.floor_z - 0.05
-        inside = ((points[:, 0] >= lo[0]) & (points[:, 0] <= hi[0]) & (points[:, 1] >= lo[1])
-                  & (points[:, 1] <= hi[1]) & (points[:, 2] >= lo[2]) & (points[:, 2] <= hi[2]))
-        points, pixels = points[inside], pixels[inside]
-        timer.lap("crop")
+        try:
+            # back-projection and crop in one compiled pass (the crop's time is in "backproject")
+            points, pixels, readings = backproject_depth(depth_mm, k, pose, self.stride, self._rays, (lo, hi))
+        except (ValueError, TypeError, GloveboxError) as exc:
+            return [], none, f"bad depth frame: {exc}"
+        timer.lap("backproject")
+        if readings == 0:
+            return [], none, "no valid depth readings"
         if len(points) < 100:
             return [], none, "no points inside the glovebox: the camera sees no floor"
         plane, reason = floor_plane(points, self.glovebox.floor_z)
@@ -197,23 +206,30 @@ class Perception:
             pts = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
         except (ValueError, TypeError) as exc:
             return [], frame, f"bad point cloud: {exc}"
-        finite = np.flatnonzero(np.all(np.isfinite(pts), axis=1))
-        pts = pts[finite]
+        pts = np.ascontiguousarray(pts)
+        finite, only_nan = finite_rows(pts)
+        # a row with a NaN is in none of the compiled passes' counts and masks (every comparison with NaN is
+        # false), so an organised cloud's NaN rows need not be copied out; only a row with an infinity does
+        rows = finite
+        if len(finite) < len(pts) and not only_nan:
+            pts, rows = pts[finite], None
         timer.lap("backproject")
-        if len(pts) < 100:
-            return [], frame, f"too few finite points ({len(pts)})"
+        if len(finite) < 100:
+            return [], frame, f"too few finite points ({len(finite)})"
         sensor = np.zeros(3) if sensor_origin_m is None else np.asarray(sensor_origin_m, dtype=float)
-        plane, reason = support_plane(pts, sensor_m=sensor)
+        plane, reason = support_plane(pts, sensor_m=sensor, rows=rows)
         timer.lap("floor")
         if plane is None:
             return [], frame, reason
         frame = plane_frame(*plane)
-        local = (pts - frame[:, 3]) @ frame[:, :3]
-        _, clusters = self.segment(local[:, :2], local[:, 2], ((sensor - frame[:, 3]) @ frame[:, :3])[:2])
+        # in the plane frame, in one compiled pass: what stands on the plane (what segment keeps: the same
+        # clusters as segmenting every point) and the plane's own points (within 1 cm)
+        above, above_xy, above_h, plane_xy = plane_frame_split(pts, frame, self.min_height_m, MAX_HEIGHT_M, 0.01)
+        _, clusters = self.segment(above_xy, above_h, ((sensor - frame[:, 3]) @ frame[:, :3])[:2])
         clusters = split_stacked_clusters(clusters, self.cell_m, keep_index=True)
         if clusters:
             # objects stand on the plane's own extent, not on surfaces beyond its edge (far shelves)
-            inside = support_extent(local[np.abs(local[:, 2]) < 0.01, :2])
+            inside = support_extent(plane_xy)
             off = [c for c in clusters if inside(c.xy).mean() < 0.5]
             clusters = [c for c in clusters if inside(c.xy).mean() >= 0.5]
             if off and not clusters:
@@ -221,7 +237,7 @@ class Perception:
                 return [], frame, f"no objects on the support plane ({len(off)} clusters beyond its edge)"
         timer.lap("cluster")
         for c in clusters:
-            c.index = finite[c.index]
+            c.index = above[c.index] if rows is not None else finite[above[c.index]]
         if not clusters:
             return [], frame, "no objects above the support plane"
         return clusters, frame, ""

@@ -26,7 +26,7 @@ from scipy import ndimage
 
 from perception.features import near_half_circle
 from perception.fit_kernels import nearest_gap
-from perception.primitives import fit_circle, quantile
+from perception.primitives import fit_circle, quantile, quantile_linear
 
 #: Components with fewer points than this are candidates for the fragment and inside-circle merges.
 FRAGMENT_POINTS = 400
@@ -90,9 +90,10 @@ def segment(xy: np.ndarray, h: np.ndarray, view_xy: np.ndarray | None = None, ce
         return None, []
     pxy = xy[above].astype(np.float64)
     cell = cell_m
-    origin = pxy.min(axis=0) - cell
+    # per column: the same values as min/max over axis 0, without numpy's strided (N, 2) reduction
+    origin = np.array([pxy[:, 0].min(), pxy[:, 1].min()]) - cell
     ij = np.floor((pxy - origin) / cell).astype(np.int64)
-    shape = ij.max(axis=0) + 2
+    shape = np.array([ij[:, 0].max(), ij[:, 1].max()]) + 2
     if shape[0] * shape[1] > 25_000_000:
         return None, []
     flat = ij[:, 0] * shape[1] + ij[:, 1]
@@ -100,7 +101,8 @@ def segment(xy: np.ndarray, h: np.ndarray, view_xy: np.ndarray | None = None, ce
     labels, count = ndimage.label(occupied, structure=np.ones((3, 3), dtype=bool))
     merges = _Merges()
     point_label = labels.reshape(-1)[flat]
-    order = np.argsort(point_label, kind="stable")
+    # stable: each component's points in input order; as uint16 numpy sorts by radix, O(N)
+    order = np.argsort(point_label.astype(np.uint16) if count < 65536 else point_label, kind="stable")
     sizes = np.bincount(point_label, minlength=count + 1)
     starts = np.concatenate([[0], np.cumsum(sizes)])
     members = {lab: order[starts[lab]:starts[lab + 1]] for lab in range(1, count + 1) if sizes[lab] > 0}
@@ -213,7 +215,13 @@ def _merge_inside_circles(members: dict[int, np.ndarray], xy: np.ndarray, h: np.
     object (a ring's far inner wall seen through its hole, a can's far rim cut off by dropout).
     A separate object stands >= 3 cm outside that circle."""
     keys = sorted((k for k in members if len(members[k]) >= 20), key=lambda k: -len(members[k]))
-    centroid = {k: xy[members[k]].mean(axis=0) for k in keys}
+    if not keys:
+        return
+    slot = {k: i for i, k in enumerate(keys)}
+    # per key, kept current through the merges below: centroid (of its points at the start), size, alive
+    centroid = np.array([xy[members[k]].mean(axis=0) for k in keys])
+    size = np.array([len(members[k]) for k in keys])
+    alive = np.ones(len(keys), dtype=bool)
     for a in keys:
         if a not in members:
             continue
@@ -226,8 +234,10 @@ def _merge_inside_circles(members: dict[int, np.ndarray], xy: np.ndarray, h: np.
         # has its centroid within 2 r + 5 mm < 1.2 D + 1 cm of a's centroid (and always < 28 cm).
         pa = xy[idx]
         reach = min(0.28, 1.2 * float(np.linalg.norm(pa.max(axis=0) - pa.min(axis=0))) + 0.01)
-        if not any(b != a and b in members and len(members[b]) < min(len(idx), FRAGMENT_POINTS)
-                   and np.linalg.norm(centroid[b] - centroid[a]) < reach for b in keys):
+        gap = centroid - centroid[slot[a]]
+        held = alive & (size < min(len(idx), FRAGMENT_POINTS)) & (np.hypot(gap[:, 0], gap[:, 1]) < reach)
+        held[slot[a]] = False
+        if not held.any():
             continue
         ha = h[idx]
         top = quantile(ha, 0.99)
@@ -239,7 +249,8 @@ def _merge_inside_circles(members: dict[int, np.ndarray], xy: np.ndarray, h: np.
             continue
         # a round object of radius r shows a silhouette about 2r wide across the line of sight
         across = np.array([-(c - view_xy)[1], (c - view_xy)[0]]) / max(np.linalg.norm(c - view_xy), 1e-9)
-        width = np.ptp(np.percentile(xy[idx] @ across, [1, 99]))
+        spread = xy[idx] @ across
+        width = quantile_linear(spread, 0.99) - quantile_linear(spread, 0.01)
         if not 1.7 * r <= width <= 2.3 * r:
             continue
         for b in keys:
@@ -251,3 +262,5 @@ def _merge_inside_circles(members: dict[int, np.ndarray], xy: np.ndarray, h: np.
                 members[a] = idx = np.concatenate([idx, members[b]])
                 del members[b]
                 merges.into[b] = a
+                alive[slot[b]] = False
+                size[slot[a]] = len(idx)
