@@ -30,4 +30,8 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] || [ "$(cat "$stamp")" !
   .venv/bin/python -m pip install -q -e ".[$extras]"
   echo "$extras" > "$stamp"
 fi
+# perception's numba kernels compile into their cache (__pycache__) here, once, not in the first node that starts
+# (the first time: under a minute; then a cache load of a few seconds)
+echo "setup: perception's compiled kernels"
+.venv/bin/python -c "from perception import fit_kernels, cloud_kernels; fit_kernels.warm_up(); cloud_kernels.warm_up()"
 echo "setup: ready (.venv/bin/glovebox)"
