@@ -230,8 +230,9 @@ class Perception:
         if clusters:
             # objects stand on the plane's own extent, not on surfaces beyond its edge (far shelves)
             inside = support_extent(plane_xy)
-            off = [c for c in clusters if inside(c.xy).mean() < 0.5]
-            clusters = [c for c in clusters if inside(c.xy).mean() >= 0.5]
+            on = [inside(c.xy).mean() >= 0.5 for c in clusters]
+            off = [c for c, keep in zip(clusters, on, strict=True) if not keep]
+            clusters = [c for c, keep in zip(clusters, on, strict=True) if keep]
             if off and not clusters:
                 timer.lap("cluster")
                 return [], frame, f"no objects on the support plane ({len(off)} clusters beyond its edge)"

@@ -77,10 +77,11 @@ def support_plane(points: np.ndarray, threshold_m: float = 0.01, seed: int = 0,
     n_all = len(points) if rows is None else len(rows)
     if n_all < 50:
         return None, f"no support plane: {n_all} points"
-    sample = points if rows is None else points[rows]
     if n_all > RANSAC_MAX_POINTS:
         pick = np.random.default_rng(seed).choice(n_all, RANSAC_MAX_POINTS, replace=False)
         sample = points[pick if rows is None else rows[pick]]
+    else:
+        sample = points if rows is None else points[rows]
     o3d.utility.random.seed(seed)
     pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(sample))
     try:
