@@ -18,12 +18,16 @@ REASONS = ("ok", "unreachable", "joint_limits", "collision", "no_convergence", "
 
 class IKCandidate(msgspec.Struct, forbid_unknown_fields=True, kw_only=True, frozen=True):
     """One candidate: reach ``approach``, then ``grasp`` (seeded from the approach solution), then check
-    the straight line between them when ``check_line``. ``mode`` is the gripper mode (finger geometry)."""
+    the straight line between them when ``check_line``. ``mode`` is the gripper mode (finger geometry).
+    ``lift_m`` > 0 (metres, at most 0.5): the TCP's straight line from the grasp up by ``lift_m`` (base +z,
+    orientation kept) must be followable too, from the joints the arm arrives with (the pick's lift); 0: not
+    checked."""
 
     approach: Pose
     grasp: Pose
     mode: str = "basic"
     check_line: bool = True
+    lift_m: float = 0.0
 
 
 class IKBatchRequest(msgspec.Struct, forbid_unknown_fields=True, kw_only=True, frozen=True):

@@ -13,7 +13,8 @@ Order of work for a request:
    candidate is within the arm's reach the plan is "out of reach" at once, with no IK. Then the gripper
    pre-check (planner.gripper_clearance): a gripper that would hit the glovebox, the robot base, an obstacle
    or the target on its approach-to-grasp line is refused without IK (the IK would refuse it too, slowly).
-4. one IK batch of what is left (approach and grasp pose and the straight line between them); first-feasible
+4. one IK batch of what is left (approach and grasp pose, the straight line between them and the lift,
+   ``LIFT_CHECK_M`` straight up from the grasp); first-feasible
    stops the batch at the first success (``stop_at_first``), ranked checks them all and orders the feasible
    ones by planner.grasp_quality (grip margin and kinematics; task-preferred family first when a task is given).
 5. every "ok" is re-checked before it becomes a plan (``answer_mismatch``: both joint vectors within limits,
@@ -60,6 +61,13 @@ SENDER = "planner"
 
 FIRST_FEASIBLE_CHUNK = 4
 """Candidates pre-checked and sent to IK together in first-feasible mode."""
+
+LIFT_CHECK_M = 0.10
+"""Every candidate's lift is checked with its IK (``IKCandidate.lift_m``): the TCP straight up by the pick's lift
+(planner.motion.pick_motion's ``PickOptions.lift_m``, robots.physics.grasp_trial's ``lift_m``, both 0.10 m), so a
+grasp whose lift the arm cannot follow (a leaning rim wrap near the edge of the reach) is refused here and the
+next candidate is tried, rather than closing on the object and being stuck. The retreat is not checked: the
+motion planner cuts it short where the arm cannot go on, with the object already up and clear."""
 
 IK_TIME_BUDGET_MS = 100.0
 """Per-pose IK time budget sent with every batch. robots.ik_solver counts it in LM iterations (about 1000 per
@@ -307,6 +315,8 @@ def _ik_reason(r: IKCandidateResult) -> str:
         where = f" at the approach pose{': ' + r.approach.detail if r.approach.detail else ''}"
     elif r.grasp is not None and not r.grasp.ok:
         where = f" at the grasp pose{': ' + r.grasp.detail if r.grasp.detail else ''}"
+    elif r.reason == "line_blocked" and r.detail.startswith("lift:"):
+        where = f" on the lift: {r.detail.split(': ', 1)[1]}"
     elif r.reason == "line_blocked":
         where = " on the approach-to-grasp line"
     detail = f" ({r.detail})" if r.detail and not where else ""
@@ -325,7 +335,8 @@ def ik_batch(request: GraspRequest, obj: GraspObject, cands: list[GraspCandidate
     for c in cands:
         qt = tuple(quats[c.index].tolist())
         items.append(IKCandidate(approach=Pose(tuple(c.approach_position.tolist()), qt),
-                                 grasp=Pose(tuple(c.position.tolist()), qt), mode=c.mode, check_line=True))
+                                 grasp=Pose(tuple(c.position.tolist()), qt), mode=c.mode, check_line=True,
+                                 lift_m=LIFT_CHECK_M))
     header = Header(sender=SENDER, seq=request.header.seq, frame_id=ROBOT_FRAME, parent=request.header.id)
     return IKBatchRequest(header=header, candidates=items, obstacles=obj.scene_obstacles(request.obstacles),
                           target=obj.obstacle(), stop_at_first=not request.ranked,

@@ -8,7 +8,13 @@ continuous branch) and checked for collision; a sample that does not solve, a jo
 ``MAX_JOINT_STEP_RAD`` between samples, or a collision gives ``line_blocked``. A line blocked on the
 approach solution's branch is retried from ``LINE_RETRY_POSTURES`` other approach postures (seeded,
 so deterministic) before the candidate is rejected. When the line is clear, the grasp result's ``q``
-is the joint vector the arm arrives with along the line.
+is the joint vector the arm arrives with along the line. When the candidate asks for a ``lift_m``, the
+pick's lift is checked next, from those joints: the TCP straight up by ``lift_m`` at a constant
+orientation, sampled every ``LINE_STEP_M``, each sample tracked from the previous one with at most
+``LIFT_MAX_JOINT_STEP_RAD`` per joint (the motion planner's Cartesian-line rule,
+planner.motion.cartesian) and collision-free; a lift the arm cannot follow gives ``line_blocked`` with
+the detail "lift: …" (and the other postures are tried, as for the approach line), so the planner moves
+on to its next candidate instead of a pick that would close on the object and then be stuck.
 
 ``time_budget_ms`` applies to each pose's IK search (approach, grasp), not to the whole batch.
 
@@ -38,12 +44,16 @@ from robots.ik_solver import (
     InvalidRequest,
     validate_pose,
 )
-from robots.robot_model import TCP_FRAME, URDF_PATH
+from robots.robot_model import TCP_FRAME, URDF_PATH, fk_frame
 
 LINE_STEP_M = 0.01
 LINE_STEP_RAD = 0.05
 MAX_JOINT_STEP_RAD = 0.35
 LINE_ITERATIONS = 100
+LIFT_MAX_JOINT_STEP_RAD = 0.2
+"""Largest joint step between lift samples 1 cm apart (planner.motion.cartesian's MAX_JOINT_STEP_RAD: the
+motion planner refuses a larger one, so the checker must too)."""
+LIFT_MAX_M = 0.5
 LINE_RETRY_POSTURES = 3
 LINE_RETRY_SEED = 20130501
 
@@ -126,6 +136,8 @@ class InProcessIKChecker:
             first, detail=f"{first.detail} (and on {len(tried) - 1} other arm postures tried)")
 
     def _candidate_from(self, candidate: IKCandidate, seed, scene, budget_ms) -> IKCandidateResult:
+        if not (np.isfinite(candidate.lift_m) and 0 <= candidate.lift_m <= LIFT_MAX_M):
+            return _invalid(f"lift_m must be in [0, {LIFT_MAX_M}] m, got {candidate.lift_m}")
         approach = self.solver.solve(candidate.approach.position, candidate.approach.orientation, seed,
                                      candidate.mode, scene, budget_ms)
         if not approach.ok:
@@ -146,7 +158,36 @@ class InProcessIKChecker:
             dp, dr = self.solver.referee_errors(q_end, *validate_pose(candidate.grasp.position,
                                                                       candidate.grasp.orientation))
             grasp = msgspec.structs.replace(grasp, q=q_end.tolist(), position_error_m=dp, rotation_error_rad=dr)
+        if candidate.lift_m > 0:
+            blocked = self._follow_lift(np.array(grasp.q), candidate.lift_m, scene)
+            if blocked:
+                return IKCandidateResult(ok=False, reason="line_blocked", approach=approach, grasp=grasp,
+                                         detail=f"lift: {blocked}")
         return IKCandidateResult(ok=True, reason="ok", approach=approach, grasp=grasp)
+
+    def _follow_lift(self, q_grasp: np.ndarray, lift_m: float, scene: CollisionScene) -> str:
+        """Follow the TCP straight up by ``lift_m`` from ``q_grasp`` at its orientation: "" or why the arm cannot
+        (no solution from the previous sample, a joint jump, a collision of the arm or palm)."""
+        frame = fk_frame(q_grasp)
+        p0, rotation = np.array(frame.translation), np.ascontiguousarray(frame.rotation)
+        n = max(1, int(np.ceil(lift_m / LINE_STEP_M)))
+        q = q_grasp
+        for k in range(1, n + 1):
+            s = k / n
+            p = p0 + np.array([0.0, 0.0, s * lift_m])
+            q_next = self.solver.track(p, rotation, q, LINE_ITERATIONS)
+            if q_next is None:
+                return f"no continuous joint path {_where(s)} of {lift_m * 100:.0f} cm up"
+            dp, dr = self.solver.referee_errors(q_next, p, rotation)
+            if dp > POSITION_TOLERANCE_M or dr > ROTATION_TOLERANCE_RAD:
+                return f"no continuous joint path {_where(s)} of {lift_m * 100:.0f} cm up"
+            jump = float(np.abs(q_next - q).max())
+            if jump > LIFT_MAX_JOINT_STEP_RAD:
+                return f"the arm would jump {jump:.2f} rad between samples {_where(s)} of {lift_m * 100:.0f} cm up"
+            if scene is not None and not scene.is_free(q_next):
+                return f"collision {_where(s)} of {lift_m * 100:.0f} cm up: {scene.first_collision(q_next)}"
+            q = q_next
+        return ""
 
     def _follow_line(self, candidate: IKCandidate, q_start: np.ndarray,
                      scene: CollisionScene) -> tuple[np.ndarray, str]:

@@ -176,3 +176,37 @@ def test_a_request_gets_the_same_bytes_alone_and_after_other_scenes():
     assert _bytes_without_timing(after) == _bytes_without_timing(alone)
     checker.check(same_layout)
     assert _bytes_without_timing(checker.check(request)) == _bytes_without_timing(alone)
+
+
+def test_a_lift_the_arm_cannot_follow_refuses_the_candidate_a_followable_one_does_not(checker):
+    """The pick's lift (IKCandidate.lift_m): a leaning rim wrap of a small bowl near the edge of the reach solves
+    at its approach and grasp poses, but the TCP cannot rise 10 cm from there; the side grasp can."""
+    from planner.candidates import generate_candidates
+    from planner.grasp_object import resolve_object
+    from planner.grasp_planner import ik_batch
+    from planner.grasp_requests import catalog_object, grasp_request
+
+    detected = catalog_object("small_bowl", 0.658, 0.286, 0.0)
+    obj = resolve_object(detected)
+    request = grasp_request(detected)
+    refused = []
+    for c in generate_candidates(obj):
+        if c.strategy != "bowl_rim" or c.rejection:
+            continue
+        batch = ik_batch(request, obj, [c])
+        assert batch.candidates[0].lift_m == pytest.approx(0.10)
+        with_lift = checker.check(batch).results[0]
+        no_lift = checker.check(msgspec.structs.replace(
+            batch, candidates=[msgspec.structs.replace(batch.candidates[0], lift_m=0.0)])).results[0]
+        if no_lift.ok and not with_lift.ok:
+            assert with_lift.reason == "line_blocked" and with_lift.detail.startswith("lift: ")
+            refused.append(c.index)
+    assert refused, "no rim wrap there solves without its lift and fails with it"
+    lifted = checker.check(_request([msgspec.structs.replace(SIDE_GRASP, lift_m=0.10)], target=CAN)).results[0]
+    assert lifted.ok, lifted.detail
+
+
+@pytest.mark.parametrize("lift_m", [-0.01, 0.6, math.nan])
+def test_a_bad_lift_is_invalid(checker, lift_m):
+    r = checker.check(_request([msgspec.structs.replace(SIDE_GRASP, lift_m=lift_m)], target=CAN)).results[0]
+    assert not r.ok and r.reason == "invalid" and "lift_m" in r.detail
