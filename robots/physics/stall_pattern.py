@@ -7,6 +7,16 @@ mocap palm: robots/physics/mjcf_world.py's ``hand_at`` world) down the planned a
 *planned* object standing where the plan has it, and closes it: the pattern a correctly identified object
 gives. A real object of another size stops the fingers elsewhere (smaller: further closed; none: full
 closure), and the check reports the difference.
+
+Some grasps are not predictable from one pose: a rim wrap squeezes the tapered bowl up into the palm, where it
+seats tilted, and whether a finger's tip then catches the rim or slides over it turns on a tenth of a millimetre
+(the small bowl's straight rim wrap at (0.340, −0.211): finger B stops at 206 from the planned pose, 116 with the
+palm 0.1 mm further along x, 109 with it 1 mm along y; the trial with the arm stopped it at 114 and was aborted
+as a mismatch). So the prediction closes the hand from the planned pose and from ``PERTURBATIONS`` palm poses
+``PERTURBATION_M`` away across the approach (the TCP's ±y and ±z: a pose error far below perception's and the
+arm's), and expects each finger within the range those closures span (``position_low`` … ``position_high``),
+widened by the tolerance. Where the closures agree (the catalog's side grasps, to ≤ 1 count) the range is a point
+and the check keeps its power; where they do not, the range says what the physics allows.
 """
 
 from __future__ import annotations
@@ -25,10 +35,22 @@ Measured on the catalog's side grasps: the prediction and the trial with the arm
 1.5 cm smaller in radius than planned stops the fingers ≥ 26 counts further (docs/robotiq_3f.md)."""
 
 
+PERTURBATION_M = 0.5e-3
+"""How far (m) the perturbed predictions move the palm across the approach direction."""
+PERTURBATIONS = ((0.0, 1.0, 0.0), (0.0, -1.0, 0.0), (0.0, 0.0, 1.0), (0.0, 0.0, -1.0))
+"""Directions in the TCP frame (x = approach) of the perturbed palm poses."""
+
+
 class FingerStall(msgspec.Struct, frozen=True, kw_only=True):
+    """``position`` (0–255) where the finger stopped (a prediction: from the planned pose); ``position_low``,
+    ``position_high``: the range the perturbed predictions span (None: the position alone). A prediction's
+    ``object_detected`` holds only when every perturbed closure stalled on the object."""
+
     finger: str
     object_detected: bool
     position: int
+    position_low: int | None = None
+    position_high: int | None = None
 
 
 class StallPattern(msgspec.Struct, frozen=True, kw_only=True):
@@ -64,12 +86,22 @@ def check_stall_pattern(expected: StallPattern, observed) -> StallCheck:
             # a fingertip that catches an edge the prediction's fingertip slid past is no evidence of another
             # object (pinches on thin walls do this); the fingers that were predicted to stop still decide
             notes.append(f"finger {e.finger.upper()} also detected the object at {o.position}")
-        elif e.object_detected and abs(o.position - e.position) > expected.tolerance:
-            problems.append(f"finger {e.finger.upper()} stopped at {o.position} (expected {e.position} ± "
+        elif e.object_detected and not (_low(e) - expected.tolerance <= o.position
+                                        <= _high(e) + expected.tolerance):
+            span = f"{e.position}" if _low(e) == _high(e) else f"{_low(e)}…{_high(e)}"
+            problems.append(f"finger {e.finger.upper()} stopped at {o.position} (expected {span} ± "
                             f"{expected.tolerance})")
     detail = "; ".join(problems) if problems else "; ".join(
         ["the fingers predicted to stop on the object stopped where it predicts", *notes])
     return StallCheck(ok=not problems, detail=detail, expected=expected, observed=list(seen.values()))
+
+
+def _low(f: FingerStall) -> int:
+    return f.position if f.position_low is None else f.position_low
+
+
+def _high(f: FingerStall) -> int:
+    return f.position if f.position_high is None else f.position_high
 
 
 def predict_stall_pattern(mode: str, catalog_name: str, object_xy_yaw: tuple[float, float, float],
@@ -77,15 +109,30 @@ def predict_stall_pattern(mode: str, catalog_name: str, object_xy_yaw: tuple[flo
                           approach_position: tuple[float, float, float] | None = None) -> StallPattern:
     """The pattern the hand in ``mode`` shows closing at the TCP pose (position m, rotation row-major 9) on
     catalog object ``catalog_name`` standing at (x m, y m, yaw deg), having come down the straight line from
-    ``approach_position`` (m; None: starting at the grasp) at the trial's approach speed. Cached: the same
-    grasp is the same answer."""
+    ``approach_position`` (m; None: starting at the grasp) at the trial's approach speed, and from the
+    ``PERTURBATIONS`` poses beside it (the module docstring): per finger the planned pose's position and the range
+    of all. Cached: the same grasp is the same answer."""
     start = tcp_position if approach_position is None else approach_position
-    return _predict(mode, catalog_name, tuple(float(v) for v in object_xy_yaw),
-                    tuple(float(v) for v in tcp_position), tuple(float(v) for v in tcp_rotation),
-                    tuple(float(v) for v in start))
+    rot = np.asarray(tcp_rotation, dtype=float).reshape(3, 3)
+    xy_yaw = tuple(float(v) for v in object_xy_yaw)
+    rotation = tuple(float(v) for v in tcp_rotation)
+    samples = []
+    for direction in ((0.0, 0.0, 0.0), *PERTURBATIONS):
+        shift = rot @ (PERTURBATION_M * np.asarray(direction))
+        samples.append(_predict(mode, catalog_name, xy_yaw,
+                                tuple(float(v) for v in np.asarray(tcp_position, dtype=float) + shift), rotation,
+                                tuple(float(v) for v in np.asarray(start, dtype=float) + shift)))
+    fingers = []
+    for i, nominal in enumerate(samples[0].fingers):
+        mine = [s.fingers[i] for s in samples]
+        detected = all(f.object_detected for f in mine)
+        positions = [f.position for f in mine]
+        fingers.append(FingerStall(finger=nominal.finger, object_detected=detected, position=nominal.position,
+                                   position_low=min(positions), position_high=max(positions)))
+    return StallPattern(mode=mode, fingers=fingers)
 
 
-@functools.lru_cache(maxsize=256)
+@functools.lru_cache(maxsize=1024)
 def _predict(mode, catalog_name, object_xy_yaw, tcp_position, tcp_rotation, approach_position) -> StallPattern:
     from robots.physics.hand_control import CLOSE_TIMEOUT_S, HandCloser
     from robots.physics.joint_path import APPROACH_SPEED_M_S

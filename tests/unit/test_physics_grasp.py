@@ -116,3 +116,34 @@ def test_bad_input_is_refused(small_can_plan):
     failed = msgspec.structs.replace(small_can_plan, success=False, reason="out of reach")
     with pytest.raises(GloveboxError, match="out of reach"):
         spec_from_plan(failed, "small_can")
+
+
+def test_the_expected_range_decides_not_the_planned_pose_alone():
+    from robots.physics.stall_pattern import FingerStall, StallPattern, check_stall_pattern
+
+    expected = StallPattern(mode="basic", fingers=[
+        FingerStall(finger="a", object_detected=True, position=55),
+        FingerStall(finger="b", object_detected=True, position=206, position_low=108, position_high=206)])
+
+    def seen(a, b):
+        return [FingerStall(finger="a", object_detected=True, position=a),
+                FingerStall(finger="b", object_detected=True, position=b)]
+
+    assert check_stall_pattern(expected, seen(60, 114)).ok
+    bad = check_stall_pattern(expected, seen(55, 90))
+    assert not bad.ok and "finger B stopped at 90 (expected 108…206 ± 12)" in bad.detail
+    assert not check_stall_pattern(expected, seen(70, 150)).ok  # A's range is a point
+
+
+def test_a_rim_wrap_whose_fingers_can_stop_two_ways_is_predicted_as_a_range_and_not_aborted(checker):
+    """The small bowl's rim wrap seats the bowl tilted in the palm; finger B then catches the rim or slides over it
+    depending on a tenth of a millimetre: the prediction spans both, and the trial is checked against that."""
+    at = (0.3396, -0.2111)
+    plan = _plan(checker, "small_bowl", at)
+    assert plan.strategy == "bowl_rim" and plan.mode == "basic"
+    expected = expected_for_plan(plan)
+    spans = {f.finger: f.position_high - f.position_low for f in expected.fingers}
+    assert max(spans.values()) > 2 * expected.tolerance, spans
+    out = _trial(plan, "small_bowl", at, expected=expected)
+    assert out.stall_check is not None and out.stall_check.ok, out.reason
+    assert out.held, out.reason
