@@ -18,6 +18,12 @@ exceeds ``chi2_max`` (twice the 99th percentile of the training views' nearest-v
 mug with a handle otherwise passes for a t-fitting): a cluster far from every
 trained object is refused rather than forced onto the nearest label.
 
+Negative classes (``negative``: the simulator's distractors, shapes that are not catalog objects) are
+trained like the others but never given as a label: a cluster whose best class is a negative one is
+``unknown``, with confidence the softmax mass of all negative classes (the probability that it is not a
+catalog object). They teach the models what is *not* a broom: a bottle whose neck looks like the
+broom's handle scores higher as ``bottle`` than as ``broom``.
+
 The model file is an ``.npz`` (CPHs quantised to uint8 per view; well under 1 MB).
 """
 
@@ -56,8 +62,14 @@ class ObjectModels:
 
     def __init__(self, labels: list[str], mean: np.ndarray, sigma: np.ndarray, view_cph: np.ndarray,
                  view_label: np.ndarray, view_yaw: np.ndarray, tau: float, chi2_max: float, z_max: float = 4.0,
-                 comp_class: np.ndarray | None = None, comp_weight: np.ndarray | None = None):
+                 comp_class: np.ndarray | None = None, comp_weight: np.ndarray | None = None,
+                 negative: list[str] | tuple[str, ...] = ()):
         self.labels = list(labels)
+        unknown = [n for n in negative if n not in self.labels]
+        if unknown:
+            raise GloveboxError(f"negative classes {unknown} are not among the model's labels {self.labels}")
+        self.negative = tuple(negative)
+        self._is_negative = np.array([lab in self.negative for lab in self.labels], dtype=bool)
         self.mean, self.sigma = mean, np.maximum(sigma, SIGMA_FLOOR)
         self.comp_class = np.arange(len(labels)) if comp_class is None else comp_class.astype(np.int64)
         self.comp_logw = np.log(np.ones(len(self.comp_class)) if comp_weight is None else comp_weight)
@@ -75,10 +87,11 @@ class ObjectModels:
 
     @classmethod
     def train(cls, labels: list[str], samples: list[tuple[int, ClusterFeatures, float]],
-              symmetric: list[bool] | None = None) -> ObjectModels:
+              symmetric: list[bool] | None = None, negative: list[str] | tuple[str, ...] = ()) -> ObjectModels:
         """Fit from (class index, features, relative yaw) samples of simulated views. An asymmetric
         class gets one shape component per ``YAW_BINS`` sector of relative yaw (its look changes with
-        yaw: the t-fitting's branch shows or hides), weighted by the sector's share of the views."""
+        yaw: the t-fitting's branch shows or hides), weighted by the sector's share of the views.
+        ``negative``: labels trained as classes but answered as ``unknown`` (module docstring)."""
         if not samples:
             raise GloveboxError("training: no samples")
         symmetric = symmetric or [True] * len(labels)
@@ -111,7 +124,7 @@ class ObjectModels:
         nearest = np.array(nearest)
         tau = float(max(np.median(nearest), 1e-3))
         return cls(labels, mean, sigma, cph, lab, yaw, tau=tau, chi2_max=float(2.0 * np.percentile(nearest, 99)),
-                   comp_class=np.array(comp_class), comp_weight=np.array(weights))
+                   comp_class=np.array(comp_class), comp_weight=np.array(weights), negative=negative)
 
     def save(self, path: Path | str) -> None:
         scale = np.maximum(self.view_cph.max(axis=1, keepdims=True), 1e-9)
@@ -120,7 +133,8 @@ class ObjectModels:
                             view_cph=q, view_label=self.view_label.astype(np.int16),
                             view_yaw=self.view_yaw.astype(np.float32), tau=self.tau, chi2_max=self.chi2_max,
                             z_max=self.z_max, scalar_names=np.array(SCALAR_NAMES),
-                            comp_class=self.comp_class.astype(np.int16), comp_logw=self.comp_logw)
+                            comp_class=self.comp_class.astype(np.int16), comp_logw=self.comp_logw,
+                            negative=np.array(self.negative, dtype=str))
 
     @classmethod
     def load(cls, path: Path | str | None = None) -> ObjectModels:
@@ -133,7 +147,8 @@ class ObjectModels:
             cph /= np.maximum(cph.sum(axis=1, keepdims=True), 1e-9)
             return cls([str(s) for s in z["labels"]], z["mean"], z["sigma"], cph, z["view_label"], z["view_yaw"],
                        float(z["tau"]), float(z["chi2_max"]), float(z["z_max"]), comp_class=z["comp_class"],
-                       comp_weight=np.exp(z["comp_logw"]))
+                       comp_weight=np.exp(z["comp_logw"]),
+                       negative=[str(s) for s in z["negative"]] if "negative" in z.files else ())
         except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:  # BadZipFile: a truncated .npz
             raise GloveboxError(f"model {path}: cannot read ({exc}); run `glovebox train`") from exc
 
@@ -179,7 +194,10 @@ class ObjectModels:
         for m in range(len(features)):
             b = int(best[m])
             scores = dict(zip(self.labels, score[m].tolist(), strict=True))
-            if z_rms[m] > self.z_max or chi_best[m] > self.chi2_max:
+            if self._is_negative[b]:  # nearest to a shape that is not a catalog object
+                out.append(Identification("unknown", float(p[m, self._is_negative].sum()), 0.0, scores,
+                                          float(z_rms[m]), float(chi2_ratio[m])))
+            elif z_rms[m] > self.z_max or chi_best[m] > self.chi2_max:
                 out.append(Identification("unknown", float(1.0 - p[m, b]), 0.0, scores, float(z_rms[m]),
                                           float(chi2_ratio[m])))
             else:

@@ -98,7 +98,9 @@ class Perception:
         self.glovebox = glovebox or GloveboxConfig.load()
         self.models = models if models is not None else ObjectModels.load(model_path)
         # checked once here: otherwise the first frame that identifies such an object fails in the catalog
-        missing = [lab for lab in getattr(self.models, "labels", []) if lab not in self.catalog]
+        # (negative classes, the distractors, are never answered as labels: ``classifier``)
+        negative = getattr(self.models, "negative", ())
+        missing = [lab for lab in getattr(self.models, "labels", []) if lab not in self.catalog and lab not in negative]
         if missing:
             raise GloveboxError(f"model {model_path or 'perception/model.npz'}: trained on objects the catalog "
                                 f"does not have ({', '.join(missing)}); run `glovebox train`")

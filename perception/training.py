@@ -1,6 +1,8 @@
 """Training the object models on simulated views (``glovebox train``).
 
-Views come from seeded random scenes (``scene.random_scene``) of all catalog classes, rendered by the
+Views come from seeded random scenes (``scene.random_scene``) of all catalog classes and all distractors
+(``distractors.scene_vocabulary``; the distractors become the models' negative classes, answered as
+``unknown``: ``classifier`` module docstring), rendered by the
 Kinect simulator with its full noise model and segmented by the same ``Perception.segment`` used at
 run time, so training sees exactly the clusters perception will see. Each cluster is matched to the
 scene object whose base centre is nearest its bounding-box centre (within 8 cm; clusters matching
@@ -17,6 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from perception.classifier import DEFAULT_MODEL_PATH, ObjectModels
+from perception.distractors import distractor_names, scene_vocabulary
 from perception.features import ClusterFeatures, cluster_features
 from perception.kinect_simulator import KinectSimulator
 from perception.pipeline import Perception
@@ -26,13 +29,15 @@ from robots.catalog import Catalog, default_catalog
 
 def training_views(n_scenes: int, seed: int = 1000, objects_per_scene: int = 4, catalog: Catalog | None = None,
                    progress: Callable[[int], None] | None = None) -> list[tuple[str, ClusterFeatures, float]]:
-    """(label, features, relative yaw rad) for every object seen in ``n_scenes`` random scenes."""
+    """(label, features, relative yaw rad) for every object seen in ``n_scenes`` random scenes drawn from
+    ``catalog`` and the distractors alike (every shape equally often)."""
     catalog = catalog or default_catalog()
+    vocabulary = scene_vocabulary(catalog)
     seg = Perception(models=_NoModels(), catalog=catalog)
     out = []
     for s in range(n_scenes):
-        scene = random_scene(seed + s, objects_per_scene, catalog=catalog)
-        sim = KinectSimulator(scene, seed=seed + s, catalog=catalog)
+        scene = random_scene(seed + s, objects_per_scene, catalog=vocabulary, names=vocabulary.names)
+        sim = KinectSimulator(scene, seed=seed + s, catalog=vocabulary)
         clusters, _, _ = seg.depth_clusters(sim.render(0), sim.intrinsics, sim.camera_pose)
         view_xy = np.asarray(scene.camera.position[:2])
         for c in clusters:
@@ -51,12 +56,15 @@ def training_views(n_scenes: int, seed: int = 1000, objects_per_scene: int = 4, 
 
 def train_models(n_scenes: int = 150, seed: int = 1000, out_path: Path | str = DEFAULT_MODEL_PATH,
                  catalog: Catalog | None = None, progress: Callable[[int], None] | None = None) -> ObjectModels:
-    """Train on ``n_scenes`` random scenes and write the model file; returns the models."""
+    """Train on ``n_scenes`` random scenes and write the model file; returns the models. Classes: the
+    catalog's objects, then the distractors as negative classes."""
     catalog = catalog or default_catalog()
+    vocabulary = scene_vocabulary(catalog)
     views = training_views(n_scenes, seed, catalog=catalog, progress=progress)
-    labels = catalog.names
+    labels = vocabulary.names
     models = ObjectModels.train(labels, [(labels.index(lab), f, rel) for lab, f, rel in views],
-                                symmetric=[catalog.get(n).symmetric for n in labels])
+                                symmetric=[vocabulary.get(n).symmetric for n in labels],
+                                negative=distractor_names())
     models.save(out_path)
     return models
 
@@ -83,7 +91,6 @@ def varied_scene(seed: int):
     objects), and a Kinect with varied noise (lateral σ 0.5-2.0 px, up to 2.5x the default; specular
     dropout 0-50 %), conditions the models were not trained on: hard cases, where a fifth of the
     classifier's labels are wrong. Returns (scene, KinectModel)."""
-    from perception.distractors import distractor_names
     from perception.kinect_simulator import KinectModel
     from perception.scene import clutter_scene
 

@@ -12,6 +12,8 @@ import pytest
 from msgs.errors import GloveboxError
 from perception.classifier import DEFAULT_MODEL_PATH, ObjectModels
 from perception.cloud_io import lzf_decompress, read_cloud, read_pcd_fields
+from perception.distractors import distractor_names
+from perception.features import cluster_features
 from perception.kinect_simulator import KinectSimulator
 from perception.pipeline import Perception
 from perception.scene import Scene, SceneObject, default_scene_path
@@ -95,9 +97,29 @@ def test_pcd_data_that_disagrees_with_its_header(tmp_path, header_line, data, ne
 def test_committed_model_is_small_and_loads():
     assert DEFAULT_MODEL_PATH.stat().st_size < 1_000_000
     models = ObjectModels.load()
-    assert models.labels == default_catalog().names
+    # the catalog's objects, then the distractors as negative classes (answered as unknown)
+    assert models.labels == default_catalog().names + distractor_names()
+    assert models.negative == tuple(distractor_names())
     with pytest.raises(GloveboxError):
         ObjectModels.load(DEFAULT_MODEL_PATH.with_name("missing.npz"))
+
+
+def test_distractors_are_negative_classes_answered_as_unknown():
+    # every distractor, alone in front of the Kinect: the committed model knows it (its nearest class is
+    # the distractor's own) yet never gives it as a label, and perception reports it unknown
+    models = ObjectModels.load()
+    for i, name in enumerate(distractor_names()):
+        scene = Scene(objects=[SceneObject(name, (0.5, 0.0), yaw_deg=30.0 * i)])
+        sim = KinectSimulator(scene, seed=i)
+        perception = Perception()
+        clusters, _, _ = perception.depth_clusters(sim.render(0), sim.intrinsics, sim.camera_pose)
+        view_xy = np.asarray(sim.camera_pose.position, dtype=float)[:2]
+        assert len(clusters) == 1, name
+        ident = models.identify(cluster_features(clusters[0].xy, clusters[0].h, view_xy))
+        assert ident.label == "unknown" and max(ident.scores, key=ident.scores.get) == name, (name, ident.scores)
+        assert 0.0 <= ident.confidence <= 1.0
+        (obj,) = perception.identify(clusters, view_xy)
+        assert obj.label == "unknown" and obj.primitive in ("cylinder", "box", "unique"), (name, obj)
 
 
 def test_a_truncated_model_file_is_a_clear_error(tmp_path):
@@ -112,7 +134,7 @@ def test_a_model_trained_on_objects_the_catalog_lacks_is_refused_at_start():
     smaller = Catalog([o for o in catalog if o.name != "large_bowl"])
     with pytest.raises(GloveboxError, match="large_bowl"):
         Perception(catalog=smaller)
-    assert Perception(catalog=catalog).models.labels == catalog.names
+    assert Perception(catalog=catalog).models.labels == catalog.names + distractor_names()
 
 
 def test_training_a_small_model(tmp_path):

@@ -7,7 +7,9 @@ from __future__ import annotations
 def register(commands, bench) -> None:
     p = commands.add_parser("train", help="train perception's object models on simulated Kinect views and "
                                           "recalibrate their confidence")
-    p.add_argument("--scenes", type=int, default=400, help="random training scenes (4 objects each; default 400)")
+    p.add_argument("--scenes", type=int, default=600,
+                   help="random training scenes (4 objects each, drawn from the catalog and the distractors; "
+                        "default 600: about 160 views per class)")
     p.add_argument("--seed", type=int, default=1000, help="first scene seed (evaluation uses seeds from 0)")
     p.add_argument("--out", default=None, help="model file to write (default: perception/model.npz); its "
                                                "calibration goes beside it as <stem>_calibration.json")
