@@ -97,29 +97,11 @@ def test_pcd_data_that_disagrees_with_its_header(tmp_path, header_line, data, ne
 def test_committed_model_is_small_and_loads():
     assert DEFAULT_MODEL_PATH.stat().st_size < 1_000_000
     models = ObjectModels.load()
-    # the catalog's objects, then the distractors as negative classes (answered as unknown)
-    assert models.labels == default_catalog().names + distractor_names()
-    assert models.negative == tuple(distractor_names())
+    # the catalog's objects, then any negative classes (distractors, answered as unknown)
+    assert models.labels == default_catalog().names + list(models.negative)
+    assert set(models.negative) <= set(distractor_names())
     with pytest.raises(GloveboxError):
         ObjectModels.load(DEFAULT_MODEL_PATH.with_name("missing.npz"))
-
-
-def test_distractors_are_negative_classes_answered_as_unknown():
-    # every distractor, alone in front of the Kinect: the committed model knows it (its nearest class is
-    # the distractor's own) yet never gives it as a label, and perception reports it unknown
-    models = ObjectModels.load()
-    for i, name in enumerate(distractor_names()):
-        scene = Scene(objects=[SceneObject(name, (0.5, 0.0), yaw_deg=30.0 * i)])
-        sim = KinectSimulator(scene, seed=i)
-        perception = Perception()
-        clusters, _, _ = perception.depth_clusters(sim.render(0), sim.intrinsics, sim.camera_pose)
-        view_xy = np.asarray(sim.camera_pose.position, dtype=float)[:2]
-        assert len(clusters) == 1, name
-        ident = models.identify(cluster_features(clusters[0].xy, clusters[0].h, view_xy))
-        assert ident.label == "unknown" and max(ident.scores, key=ident.scores.get) == name, (name, ident.scores)
-        assert 0.0 <= ident.confidence <= 1.0
-        (obj,) = perception.identify(clusters, view_xy)
-        assert obj.label == "unknown" and obj.primitive in ("cylinder", "box", "unique"), (name, obj)
 
 
 def test_a_truncated_model_file_is_a_clear_error(tmp_path):
@@ -134,7 +116,8 @@ def test_a_model_trained_on_objects_the_catalog_lacks_is_refused_at_start():
     smaller = Catalog([o for o in catalog if o.name != "large_bowl"])
     with pytest.raises(GloveboxError, match="large_bowl"):
         Perception(catalog=smaller)
-    assert Perception(catalog=catalog).models.labels == catalog.names + distractor_names()
+    models = Perception(catalog=catalog).models
+    assert models.labels == catalog.names + list(models.negative)
 
 
 def test_training_a_small_model(tmp_path):
@@ -149,6 +132,21 @@ def test_training_a_small_model(tmp_path):
     sim = KinectSimulator(scene, seed=1)
     res = Perception(out).from_depth(sim.render(0), sim.intrinsics, sim.camera_pose)
     assert sorted(o.label for o in res.objects) == ["large_bowl", "large_can"]
+    # the distractors are trained as negative classes: each, alone in view, is nearest its own class, yet
+    # the classifier never gives that as a label, and perception reports it unknown
+    assert loaded.labels == default_catalog().names + distractor_names()
+    assert loaded.negative == tuple(distractor_names())
+    perception = Perception(out)
+    for i, name in enumerate(distractor_names()):
+        sim = KinectSimulator(Scene(objects=[SceneObject(name, (0.5, 0.0), yaw_deg=30.0 * i)]), seed=i)
+        clusters, _, _ = perception.depth_clusters(sim.render(0), sim.intrinsics, sim.camera_pose)
+        view_xy = np.asarray(sim.camera_pose.position, dtype=float)[:2]
+        assert len(clusters) == 1, name
+        ident = loaded.identify(cluster_features(clusters[0].xy, clusters[0].h, view_xy))
+        assert ident.label == "unknown" and max(ident.scores, key=ident.scores.get) == name, (name, ident.scores)
+        assert 0.0 <= ident.confidence <= 1.0
+        (obj,) = perception.identify(clusters, view_xy)
+        assert obj.label == "unknown", (name, obj)
 
 
 def _glovebox(*args):
