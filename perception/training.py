@@ -1,8 +1,8 @@
 """Training the object models on simulated views (``glovebox train``).
 
-Views come from seeded random scenes (``scene.random_scene``) of all catalog classes and all distractors
-(``distractors.scene_vocabulary``; the distractors become the models' negative classes, answered as
-``unknown``: ``classifier`` module docstring), rendered by the
+Views come from seeded random scenes (``scene.random_scene``) of all catalog classes — and, with
+``distractors``, of all distractors too (``distractors.scene_vocabulary``; they become the models' negative
+classes, answered as ``unknown``: ``classifier`` module docstring) — rendered by the
 Kinect simulator with its full noise model and segmented by the same ``Perception.segment`` used at
 run time, so training sees exactly the clusters perception will see. Each cluster is matched to the
 scene object whose base centre is nearest its bounding-box centre (within 8 cm; clusters matching
@@ -28,11 +28,12 @@ from robots.catalog import Catalog, default_catalog
 
 
 def training_views(n_scenes: int, seed: int = 1000, objects_per_scene: int = 4, catalog: Catalog | None = None,
-                   progress: Callable[[int], None] | None = None) -> list[tuple[str, ClusterFeatures, float]]:
+                   progress: Callable[[int], None] | None = None,
+                   distractors: bool = False) -> list[tuple[str, ClusterFeatures, float]]:
     """(label, features, relative yaw rad) for every object seen in ``n_scenes`` random scenes drawn from
-    ``catalog`` and the distractors alike (every shape equally often)."""
+    ``catalog`` (and, with ``distractors``, the distractors alike: every shape equally often)."""
     catalog = catalog or default_catalog()
-    vocabulary = scene_vocabulary(catalog)
+    vocabulary = scene_vocabulary(catalog) if distractors else catalog
     seg = Perception(models=_NoModels(), catalog=catalog)
     out = []
     for s in range(n_scenes):
@@ -55,16 +56,18 @@ def training_views(n_scenes: int, seed: int = 1000, objects_per_scene: int = 4, 
 
 
 def train_models(n_scenes: int = 150, seed: int = 1000, out_path: Path | str = DEFAULT_MODEL_PATH,
-                 catalog: Catalog | None = None, progress: Callable[[int], None] | None = None) -> ObjectModels:
+                 catalog: Catalog | None = None, progress: Callable[[int], None] | None = None,
+                 distractors: bool = False) -> ObjectModels:
     """Train on ``n_scenes`` random scenes and write the model file; returns the models. Classes: the
-    catalog's objects, then the distractors as negative classes."""
+    catalog's objects, then, with ``distractors``, the distractors as negative classes (not the default yet:
+    docs/design.md §8 says why)."""
     catalog = catalog or default_catalog()
-    vocabulary = scene_vocabulary(catalog)
-    views = training_views(n_scenes, seed, catalog=catalog, progress=progress)
+    vocabulary = scene_vocabulary(catalog) if distractors else catalog
+    views = training_views(n_scenes, seed, catalog=catalog, progress=progress, distractors=distractors)
     labels = vocabulary.names
     models = ObjectModels.train(labels, [(labels.index(lab), f, rel) for lab, f, rel in views],
                                 symmetric=[vocabulary.get(n).symmetric for n in labels],
-                                negative=distractor_names())
+                                negative=distractor_names() if distractors else [])
     models.save(out_path)
     return models
 

@@ -123,8 +123,9 @@ def test_a_model_trained_on_objects_the_catalog_lacks_is_refused_at_start():
 def test_training_a_small_model(tmp_path):
     views = training_views(6, seed=2000)
     assert len(views) >= 18 and all(-np.pi <= rel <= np.pi for _, _, rel in views)
+    assert {label for label, _, _ in views} <= set(default_catalog().names)  # by default the catalog only
     out = tmp_path / "m.npz"
-    models = train_models(n_scenes=25, seed=2000, out_path=out)
+    models = train_models(n_scenes=25, seed=2000, out_path=out, distractors=True)
     loaded = ObjectModels.load(out)
     assert loaded.labels == models.labels and np.allclose(loaded.mean, models.mean)
     # even a small model tells a can from a bowl

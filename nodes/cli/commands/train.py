@@ -7,9 +7,12 @@ from __future__ import annotations
 def register(commands, bench) -> None:
     p = commands.add_parser("train", help="train perception's object models on simulated Kinect views and "
                                           "recalibrate their confidence")
-    p.add_argument("--scenes", type=int, default=600,
-                   help="random training scenes (4 objects each, drawn from the catalog and the distractors; "
-                        "default 600: about 160 views per class)")
+    p.add_argument("--scenes", type=int, default=400,
+                   help="random training scenes (4 objects each; default 400, about 160 views per class; with "
+                        "--distractors use 600 for as many)")
+    p.add_argument("--distractors", action="store_true",
+                   help="also train on the distractor shapes as negative classes (answered unknown); its "
+                        "confidence calibration is not trustworthy yet (docs/design.md §8)")
     p.add_argument("--seed", type=int, default=1000, help="first scene seed (evaluation uses seeds from 0)")
     p.add_argument("--out", default=None, help="model file to write (default: perception/model.npz); its "
                                                "calibration goes beside it as <stem>_calibration.json")
@@ -34,7 +37,7 @@ def _run(args) -> int:
         raise GloveboxError("--calibration-scenes must be at least 10 (a model is always recalibrated)")
     out = Path(args.out) if args.out else DEFAULT_MODEL_PATH
     with tqdm(total=args.scenes, desc="training views", unit="scene") as bar:
-        models = train_models(args.scenes, args.seed, out, progress=bar.update)
+        models = train_models(args.scenes, args.seed, out, progress=bar.update, distractors=args.distractors)
     counts = {lab: int((models.view_label == i).sum()) for i, lab in enumerate(models.labels)}
     print(f"wrote {out} ({out.stat().st_size / 1024:.0f} KiB): {len(models.view_label)} views; " +
           ", ".join(f"{k} {v}" for k, v in counts.items()))
