@@ -1,7 +1,7 @@
 """Training the object models on simulated views (``glovebox train``).
 
 Views come from seeded random scenes (``scene.random_scene``) of all catalog classes — and, with
-``distractors``, of all distractors too (``distractors.scene_vocabulary``; they become the models' negative
+``distractors``, of the training distractors too (``distractors.training_vocabulary``; they become the models' negative
 classes, answered as ``unknown``: ``classifier`` module docstring) — rendered by the
 Kinect simulator with its full noise model and segmented by the same ``Perception.segment`` used at
 run time, so training sees exactly the clusters perception will see. Each cluster is matched to the
@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from perception.classifier import DEFAULT_MODEL_PATH, ObjectModels
-from perception.distractors import distractor_names, scene_vocabulary
+from perception.distractors import calibration_distractor_names, distractor_names, training_vocabulary
 from perception.features import ClusterFeatures, cluster_features
 from perception.kinect_simulator import KinectSimulator
 from perception.pipeline import Perception
@@ -31,9 +31,10 @@ def training_views(n_scenes: int, seed: int = 1000, objects_per_scene: int = 4, 
                    progress: Callable[[int], None] | None = None,
                    distractors: bool = False) -> list[tuple[str, ClusterFeatures, float]]:
     """(label, features, relative yaw rad) for every object seen in ``n_scenes`` random scenes drawn from
-    ``catalog`` (and, with ``distractors``, the distractors alike: every shape equally often)."""
+    ``catalog`` (and, with ``distractors``, the training distractors alike: every shape equally often; the
+    calibration-only distractors are never trained on)."""
     catalog = catalog or default_catalog()
-    vocabulary = scene_vocabulary(catalog) if distractors else catalog
+    vocabulary = training_vocabulary(catalog) if distractors else catalog
     seg = Perception(models=_NoModels(), catalog=catalog)
     out = []
     for s in range(n_scenes):
@@ -62,7 +63,7 @@ def train_models(n_scenes: int = 150, seed: int = 1000, out_path: Path | str = D
     catalog's objects, then, with ``distractors``, the distractors as negative classes (not the default yet:
     docs/design.md §8 says why)."""
     catalog = catalog or default_catalog()
-    vocabulary = scene_vocabulary(catalog) if distractors else catalog
+    vocabulary = training_vocabulary(catalog) if distractors else catalog
     views = training_views(n_scenes, seed, catalog=catalog, progress=progress, distractors=distractors)
     labels = vocabulary.names
     models = ObjectModels.train(labels, [(labels.index(lab), f, rel) for lab, f, rel in views],
@@ -90,10 +91,12 @@ CALIBRATION_EVAL_SEED = 30_000
 
 def varied_scene(seed: int):
     """A held-out calibration scene (``perception.scene.clutter_scene``): 3-16 objects (heavy occlusion at
-    the high end) drawn from the catalog and the distractors alike (5 of the 15 shapes are not catalog
-    objects), and a Kinect with varied noise (lateral σ 0.5-2.0 px, up to 2.5x the default; specular
-    dropout 0-50 %), conditions the models were not trained on: hard cases, where a fifth of the
-    classifier's labels are wrong. Returns (scene, KinectModel)."""
+    the high end) drawn from the catalog and both distractor sets alike (8 of the 18 shapes are not catalog
+    objects; the 5 calibration-only ones, ``distractors.calibration_distractors``, are never trained on, so
+    even a distractor-trained model gives wrong labels here for the calibration to learn from), and a
+    Kinect with varied noise (lateral σ 0.5-2.0 px, up to 2.5x the default; specular dropout 0-50 %),
+    conditions the models were not trained on: hard cases with many wrong classifier labels. Returns
+    (scene, KinectModel)."""
     from perception.kinect_simulator import KinectModel
     from perception.scene import clutter_scene
 
@@ -101,7 +104,7 @@ def varied_scene(seed: int):
     catalog = default_catalog()
     n = int(rng.integers(3, 17))
     model = KinectModel(lateral_sigma_px=float(rng.uniform(0.5, 2.0)), specular_dropout=float(rng.uniform(0.0, 0.5)))
-    return clutter_scene(seed, n, names=catalog.names + distractor_names()), model
+    return clutter_scene(seed, n, names=catalog.names + distractor_names() + calibration_distractor_names()), model
 
 
 class CalibrationSamples(NamedTuple):
@@ -172,8 +175,8 @@ def fit_confidence_calibration(n_scenes: int = 150, seed: int = CALIBRATION_FIT_
                                   progress)
     cal = fit_calibration(samples.x, samples.right, passed=samples.passed,
                           fitted_on=f"{n_scenes} varied_scene seeds {seed}..{seed + n_scenes - 1} (up to 16 "
-                                    f"objects, distractors, Kinect noise up to 2.5x): classifier labels "
-                                    f"before the open-set check")
+                                    f"objects, trained and calibration-only distractors, Kinect noise up to 2.5x): "
+                                    f"classifier labels before the open-set check")
     cal.save(out_path or DEFAULT_CALIBRATION_PATH)
     return cal
 
