@@ -139,8 +139,8 @@ class SimulatedBenchReport(msgspec.Struct, kw_only=True):
         if self.calibration is not None:
             c = self.calibration
             cls_ece = c.classifier_ece if c.classifier_ece is not None else math.nan
-            rows = [f"calibration on {c.scenes} held-out varied scenes (up to 16 objects, distractors, Kinect noise "
-                    f"up to 2.5x)",
+            rows = [f"calibration on {c.scenes} held-out varied scenes (up to 16 objects, trained and "
+                    f"calibration-only distractors, Kinect noise up to 2.5x)",
                     f"classifier labels (before the open-set check): {c.classifier_labels}, {c.classifier_right} "
                     f"right, {c.classifier_labels - c.classifier_right} wrong, {c.withdrawn_by_check} withdrawn by the "
                     f"check; ECE {cls_ece:.4f}"]
