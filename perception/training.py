@@ -60,8 +60,8 @@ def train_models(n_scenes: int = 150, seed: int = 1000, out_path: Path | str = D
                  catalog: Catalog | None = None, progress: Callable[[int], None] | None = None,
                  distractors: bool = False) -> ObjectModels:
     """Train on ``n_scenes`` random scenes and write the model file; returns the models. Classes: the
-    catalog's objects, then, with ``distractors``, the distractors as negative classes (not the default yet:
-    docs/design.md §8 says why)."""
+    catalog's objects, then, with ``distractors``, the training distractors as negative classes
+    (``glovebox train`` does so by default, as the committed model was trained; docs/design.md §8)."""
     catalog = catalog or default_catalog()
     vocabulary = training_vocabulary(catalog) if distractors else catalog
     views = training_views(n_scenes, seed, catalog=catalog, progress=progress, distractors=distractors)

@@ -3,16 +3,20 @@ the confidence calibration for that model beside it (so a retrain never leaves a
 
 from __future__ import annotations
 
+import argparse
+
 
 def register(commands, bench) -> None:
     p = commands.add_parser("train", help="train perception's object models on simulated Kinect views and "
                                           "recalibrate their confidence")
-    p.add_argument("--scenes", type=int, default=400,
-                   help="random training scenes (4 objects each; default 400, about 160 views per class; with "
-                        "--distractors use 600 for as many)")
-    p.add_argument("--distractors", action="store_true",
-                   help="also train on the distractor shapes as negative classes (answered unknown); its "
-                        "confidence calibration is not trustworthy yet (docs/design.md §8)")
+    p.add_argument("--scenes", type=int, default=600,
+                   help="random training scenes (4 objects each; default 600, about 160 views per class with the "
+                        "distractors; 400 for as many with --no-distractors)")
+    p.add_argument("--distractors", action=argparse.BooleanOptionalAction, default=True,
+                   help="train on the training distractors (perception/scenes/distractors.toml) as negative "
+                        "classes, answered unknown (default; the committed model is trained so); "
+                        "--no-distractors trains on the catalog only. The calibration-only distractors are "
+                        "never trained on (docs/design.md §8)")
     p.add_argument("--seed", type=int, default=1000, help="first scene seed (evaluation uses seeds from 0)")
     p.add_argument("--out", default=None, help="model file to write (default: perception/model.npz); its "
                                                "calibration goes beside it as <stem>_calibration.json")
