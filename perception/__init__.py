@@ -9,7 +9,8 @@ Zenoh (the camera and perception nodes in ``nodes/`` wrap these).
   stages ``depth_backprojection``, ``support_plane``, ``segmentation`` (grid clustering and its merge
   passes), ``refill``, ``split_stacked`` (one object resting on another) and ``identification``
   (with ``catalog_agreement``, the open-set check, and ``confidence``, the calibrated confidence).
-- ``distractors``: non-catalog shapes (bottle, jug, mug, other boxes) the simulator can render.
+- ``distractors``: non-catalog shapes the simulator can render: trained negatives (bottle, jug, a box) and
+  calibration-only shapes (mug, tall box, size variants of catalog shapes).
 - ``features`` (CPH + shape features), ``classifier`` (trained models), ``pose``, ``primitives``.
 - ``training`` (``glovebox train``), ``cloud_io`` (PCD/PLY reading, own LZF decoder).
 - ``benchmarks.simulated`` (``glovebox bench perception``), ``benchmarks.real_clouds``

@@ -12,7 +12,7 @@ import pytest
 from msgs.errors import GloveboxError
 from perception.classifier import DEFAULT_MODEL_PATH, ObjectModels
 from perception.cloud_io import lzf_decompress, read_cloud, read_pcd_fields
-from perception.distractors import distractor_names
+from perception.distractors import calibration_distractor_names, distractor_names
 from perception.features import cluster_features
 from perception.kinect_simulator import KinectSimulator
 from perception.pipeline import Perception
@@ -215,3 +215,18 @@ def test_glovebox_train_writes_the_models_calibration_beside_it(tmp_path, capsys
     assert Perception(out).calibration == cal
     assert "m_calibration.json" in capsys.readouterr().out
     assert main(["train", "--scenes", "25", "--out", str(out), "--calibration-scenes", "5"]) == 2
+
+
+def test_calibration_only_distractors_are_never_trained_on_and_come_out_unknown():
+    # the committed model is trained on the training distractors; the calibration-only ones (so that the
+    # calibration scenes hold wrong labels, docs/design.md §8) are no class of it and no training view
+    models = ObjectModels.load()
+    held_out = calibration_distractor_names()
+    assert held_out and not set(held_out) & set(distractor_names() + default_catalog().names)
+    assert not set(held_out) & set(models.labels)
+    assert {label for label, _, _ in training_views(6, seed=2000, distractors=True)} <= set(models.labels)
+    perception = Perception()
+    for i, name in enumerate(held_out):
+        sim = KinectSimulator(Scene(objects=[SceneObject(name, (0.5, 0.0), yaw_deg=30.0 * i)]), seed=i)
+        res = perception.from_depth(sim.render(0), sim.intrinsics, sim.camera_pose)
+        assert len(res.objects) == 1 and res.objects[0].label == "unknown", (name, res.objects)
