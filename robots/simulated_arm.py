@@ -22,14 +22,11 @@ import numpy as np
 import pinocchio as pin
 
 from msgs.geometry import Pose
-from msgs.header import Header
 from msgs.robot import ExecutionResult, GripperCommand, GripperState, JointState, JointTrajectory
 from robots.geometry import quaternion_from_rotation, rotation_from_quaternion
-from robots.gripper import GRIPPER_MODES
 from robots.robot_model import ARM_JOINTS, fk_frame
 from robots.robot_state import RobotState, load_home
-from robots.trajectory_sampling import position_at, segment_at
-from robots.trajectory_validation import start_refusal
+from robots.trajectory_follower import TrajectoryFollower, gripper_command_refusal
 
 GRASP_REACH_M = 0.2
 """A closing gripper takes the named object when its base centre is this close to the TCP (a kinematic stand-in for
@@ -46,12 +43,15 @@ def _pose(placement: pin.SE3) -> Pose:
     return Pose(tuple(float(v) for v in placement.translation), quaternion_from_rotation(placement.rotation))
 
 
-class SimulatedArm:
+class SimulatedArm(TrajectoryFollower):
     """The kinematic robot. ``state``: where it starts (home by default); ``objects``: the world's objects by name
     (base-centre poses) it may pick up; ``gripper_close_s``: how long a commanded close takes."""
 
+    sender = SENDER
+
     def __init__(self, state: RobotState | None = None, objects: dict[str, Pose] | None = None,
                  gripper_close_s: float = 1.0):
+        super().__init__()
         state = state or load_home()
         self.q = np.array(state.q, dtype=float)
         self.velocity = np.zeros(len(ARM_JOINTS))
@@ -61,44 +61,21 @@ class SimulatedArm:
         self.objects: dict[str, Pose] = dict(objects or {})
         self.gripper_close_s = gripper_close_s
         self._held_in_tcp: pin.SE3 | None = None
-        self._trajectory: JointTrajectory | None = None
-        self._q_points: np.ndarray | None = None
-        self._t_points: np.ndarray | None = None
-        self._t = 0.0
         self._gripper_target = self.opening
-        self._seq = 0
 
     # --- what it is doing --------------------------------------------------------------------------------------
-    @property
-    def busy(self) -> bool:
-        return self._trajectory is not None
-
     @property
     def state(self) -> RobotState:
         return RobotState(q=tuple(float(v) for v in self.q), gripper_mode=self.mode,
                           gripper_opening=float(self.opening), held=self.held)
 
-    def _header(self, stamp_ns: int = 0) -> Header:
-        self._seq += 1
-        return Header(sender=SENDER, seq=self._seq, stamp_ns=stamp_ns)
-
-    def _result(self, trajectory: JointTrajectory, success: bool, reason: str, detail: str = "",
-                stamp_ns: int = 0) -> ExecutionResult:
-        return ExecutionResult(header=self._header(stamp_ns), trajectory_id=trajectory.id, success=success,
-                               reason=reason, detail=detail, duration_s=self._t if self.busy else 0.0,
-                               segment=self._segment() if self.busy else "", final_q=self.q.tolist(), held=self.held)
-
     # --- the contract ------------------------------------------------------------------------------------------
     def execute(self, trajectory: JointTrajectory, stamp_ns: int = 0) -> ExecutionResult | None:
         """Start ``trajectory``; None when accepted, else the refusal."""
-        refusal = start_refusal(trajectory, self.q, self._trajectory.id if self.busy else None)
-        if refusal is not None:
-            return self._result(trajectory, False, *refusal, stamp_ns)
-        q = np.array([p.q for p in trajectory.points], dtype=float)
-        self._trajectory, self._q_points = trajectory, q
-        self._t_points = np.array([p.t for p in trajectory.points], dtype=float)
-        self._t = 0.0
-        return None
+        refusal = self._refusal(trajectory, stamp_ns)
+        if refusal is None:
+            self._begin(trajectory)
+        return refusal
 
     def step(self, dt_s: float, stamp_ns: int = 0) -> ExecutionResult | None:
         """Advance ``dt_s`` seconds; the result when the running trajectory has ended, else None."""
@@ -131,25 +108,19 @@ class SimulatedArm:
         """Abandon the running trajectory where the arm is: its ``stopped`` result (None when nothing ran)."""
         self.velocity[:] = 0.0
         self._gripper_target = self.opening  # the fingers stop too
-        if not self.busy:
-            return None
-        detail = "stop" + (f" by {by}" if by else "") + (f": {why}" if why else "")
-        result = self._result(self._trajectory, False, "stopped", detail, stamp_ns)
-        self._trajectory = None
-        return result
+        return self._stopped(by, why, stamp_ns)
 
     def gripper(self, command: GripperCommand) -> str:
         """Carry out a gripper command; "" when accepted, else why not."""
-        if command.mode not in GRIPPER_MODES:
-            return f"unknown gripper mode {command.mode!r}"
+        refusal = gripper_command_refusal(command)
+        if refusal:
+            return refusal
         if command.action == "close":
             self._close(command.mode)
-        elif command.action == "open":
+        else:
             self.mode = command.mode
             self._gripper_target = 1.0
             self._release()
-        else:
-            return f"unknown gripper action {command.action!r}; expected open or close"
         return ""
 
     def joint_state(self, stamp_ns: int = 0) -> JointState:
@@ -165,12 +136,6 @@ class SimulatedArm:
     # --- inside ------------------------------------------------------------------------------------------------
     def _done(self) -> bool:
         return self._t >= float(self._t_points[-1]) - 1e-12
-
-    def _at(self, t: float) -> np.ndarray:
-        return position_at(self._t_points, self._q_points, t)
-
-    def _segment(self) -> str:
-        return segment_at(self._trajectory, self._t_points, self._t)
 
     def _close(self, mode: str) -> None:
         self.mode = mode

@@ -28,10 +28,8 @@ import msgspec
 import numpy as np
 
 from msgs.geometry import Pose
-from msgs.header import Header
 from msgs.robot import ExecutionResult, GripperCommand, GripperState, JointState, JointTrajectory
 from robots.catalog import default_catalog
-from robots.gripper import GRIPPER_MODES
 from robots.physics.grasp_trial import ContactReport, _fingers_touching, _target_contacts
 from robots.physics.hand_control import CLOSE_TIMEOUT_S, FingerState
 from robots.physics.joint_path import JointWaypoints
@@ -41,8 +39,7 @@ from robots.physics.physics_robot import SETTLE_S, PhysicsRobot
 from robots.physics.robotiq_hand import FINGERS, ROBOTIQ_POSITION_MAX
 from robots.robot_model import ARM_JOINTS
 from robots.robot_state import RobotState, load_home
-from robots.trajectory_sampling import position_at, segment_at
-from robots.trajectory_validation import start_refusal
+from robots.trajectory_follower import TrajectoryFollower, gripper_command_refusal
 
 """As SimulatedArm: a trajectory's first point must be this close to where the arm is."""
 GRIP_BUILD_S = 0.2
@@ -68,23 +65,23 @@ def catalog_name_of(name: str) -> str:
     return catalog.get(name).name  # raises with the catalog's names
 
 
-class PhysicsArm:
+class PhysicsArm(TrajectoryFollower):
     """The physics robot. ``state``: where it starts (home by default); ``objects``: the world's objects by name
     (base-centre poses on the floor; the catalog entry from the name, see ``catalog_name_of``);
     ``gripper_close_s``: kept for SimulatedArm's signature (the physics hand closes at the Robotiq's speed).
     ``physics``: per object name, a mass/friction override (``--mass``, ``--friction``)."""
 
+    sender = SENDER
+
     def __init__(self, state: RobotState | None = None, objects: dict[str, Pose] | None = None,
                  gripper_close_s: float = 1.0, *, physics: dict[str, ObjectPhysics] | None = None):
+        super().__init__()
         state = state or load_home()
         self.gripper_close_s = gripper_close_s
         self._overrides = dict(physics or {})
         self._placed = [self._placed_object(n, p) for n, p in (objects or {}).items()]
         self._q0 = np.array(state.q, dtype=float)
         self.held = state.held
-        self._trajectory: JointTrajectory | None = None
-        self._seq = 0
-        self._t = 0.0
         self._dt_debt = 0.0
         self._build(state.gripper_mode, self._q0, settle=True)
 
@@ -112,10 +109,6 @@ class PhysicsArm:
     @property
     def q(self) -> np.ndarray:
         return self.world.arm_q()
-
-    @property
-    def busy(self) -> bool:
-        return self._trajectory is not None
 
     @property
     def state(self) -> RobotState:
@@ -146,24 +139,21 @@ class PhysicsArm:
     # --- the contract ------------------------------------------------------------------------------------------
     def execute(self, trajectory: JointTrajectory, stamp_ns: int = 0) -> ExecutionResult | None:
         """Start ``trajectory``; None when accepted, else the refusal (as SimulatedArm)."""
-        refusal = start_refusal(trajectory, self.q, self._trajectory.id if self.busy else None)
+        refusal = self._refusal(trajectory, stamp_ns)
         if refusal is not None:
-            return self._result(trajectory, False, *refusal, stamp_ns)
-        q = np.array([p.q for p in trajectory.points], dtype=float)
+            return refusal
         if trajectory.gripper_mode != self.mode and any(s.name == "close" for s in trajectory.segments):
             if self.held:
                 return self._result(trajectory, False, "gripper_failed",
                                     f"mode {trajectory.gripper_mode} needs the hand open; it holds {self.held}",
                                     stamp_ns)
             self._build(trajectory.gripper_mode, self.q)
-        self._trajectory = trajectory
-        self._t_points = np.array([p.t for p in trajectory.points], dtype=float)
-        self._q_points = q
+        self._begin(trajectory)
+        q = self._q_points
         close = next((s for s in trajectory.segments if s.name == "close"), None)
         self._close_at = (float(self._t_points[close.start]), float(self._t_points[close.end])) if close else None
         self._close_started = False
         self._close_wait_s = 0.0
-        self._t = 0.0
         self._dt_debt = 0.0
         self.robot.follow(None)
         self.world.data.ctrl[self.world.arm_act] = q[0]
@@ -198,19 +188,13 @@ class PhysicsArm:
             hand.closing = False
             for f in FINGERS:
                 w.data.ctrl[w.finger_act[f]] = float(w.data.ten_length[w.finger_tendon[f]])
-        if not self.busy:
-            return None
-        detail = "stop" + (f" by {by}" if by else "") + (f": {why}" if why else "")
-        result = self._result(self._trajectory, False, "stopped", detail, stamp_ns)
-        self._trajectory = None
-        return result
+        return self._stopped(by, why, stamp_ns)
 
     def gripper(self, command: GripperCommand) -> str:
         """Carry out a gripper command; "" when accepted, else why not."""
-        if command.mode not in GRIPPER_MODES:
-            return f"unknown gripper mode {command.mode!r}"
-        if command.action not in ("open", "close"):
-            return f"unknown gripper action {command.action!r}; expected open or close"
+        refusal = gripper_command_refusal(command)
+        if refusal:
+            return refusal
         if command.mode != self.mode:
             if self.held or self.busy:
                 return f"mode {command.mode} needs the hand open and the arm still"
@@ -239,16 +223,6 @@ class PhysicsArm:
                             finger_positions=[f.position for f in fingers])
 
     # --- inside ------------------------------------------------------------------------------------------------
-    def _header(self, stamp_ns: int = 0) -> Header:
-        self._seq += 1
-        return Header(sender=SENDER, seq=self._seq, stamp_ns=stamp_ns)
-
-    def _result(self, trajectory: JointTrajectory, success: bool, reason: str, detail: str = "",
-                stamp_ns: int = 0) -> ExecutionResult:
-        return ExecutionResult(header=self._header(stamp_ns), trajectory_id=trajectory.id, success=success,
-                               reason=reason, detail=detail, duration_s=self._t if self.busy else 0.0,
-                               segment=self._segment() if self.busy else "", final_q=self.q.tolist(), held=self.held)
-
     def _opening(self) -> float:
         active = [f.position for f in self.robot.gripper_state() if f.finger in self.robot.hand.fingers]
         return 1.0 - float(np.mean(active)) / ROBOTIQ_POSITION_MAX if active else 1.0
@@ -289,11 +263,6 @@ class PhysicsArm:
         p_tcp, rot = self.world.tcp_pose()
         return rot.T @ (self.world.data.xipos[self.world.object_body[name]] - p_tcp)
 
-    def _at(self, t: float) -> np.ndarray:
-        return position_at(self._t_points, self._q_points, t)
-
-    def _segment(self) -> str:
-        return segment_at(self._trajectory, self._t_points, self._t)
 
 
 def _limits():
