@@ -108,23 +108,31 @@ def near_half_circle_fit(xy, view_x, view_y, max_points):
     step = n // max_points + 1 if n > max_points else 1
     sub = xy[::step]
     cx, cy, r, rms, _ = circle_fit(sub)
-    m = sub.shape[0]
+    pts = camera_facing(sub, cx, cy, view_x, view_y)
+    if pts.shape[0] >= 8:
+        cx, cy, r, rms, _ = circle_fit(pts)
+    return cx, cy, r, rms
+
+
+@njit(cache=True)
+def camera_facing(xy, cx, cy, view_x, view_y):
+    """The points of ``xy`` (N, 2) on the half of the circle centred (cx, cy) that faces the camera at
+    (view_x, view_y): (p - c)·(view - c) > 0, in their order, as a new (M, 2) array."""
+    m = xy.shape[0]
     near = np.empty(m, dtype=np.bool_)
     count = 0
     for i in range(m):
-        near[i] = (sub[i, 0] - cx) * (view_x - cx) + (sub[i, 1] - cy) * (view_y - cy) > 0
+        near[i] = (xy[i, 0] - cx) * (view_x - cx) + (xy[i, 1] - cy) * (view_y - cy) > 0
         if near[i]:
             count += 1
-    if count >= 8:
-        pts = np.empty((count, 2))
-        j = 0
-        for i in range(m):
-            if near[i]:
-                pts[j, 0] = sub[i, 0]
-                pts[j, 1] = sub[i, 1]
-                j += 1
-        cx, cy, r, rms, _ = circle_fit(pts)
-    return cx, cy, r, rms
+    pts = np.empty((count, 2))
+    j = 0
+    for i in range(m):
+        if near[i]:
+            pts[j, 0] = xy[i, 0]
+            pts[j, 1] = xy[i, 1]
+            j += 1
+    return pts
 
 
 @njit(cache=True)
@@ -791,21 +799,9 @@ def axial_centre(xy, h, z_lo, z_hi, view_x, view_y, radius, max_points):
             band[j, 1] = xy[k, 1]
             j += 1
     c0x, c0y, r_free, _ = near_half_circle_fit(band, view_x, view_y, max_points)
-    near = np.empty(m, dtype=np.bool_)
-    count = 0
-    for k in range(m):
-        near[k] = (band[k, 0] - c0x) * (view_x - c0x) + (band[k, 1] - c0y) * (view_y - c0y) > 0
-        if near[k]:
-            count += 1
-    pts = band
-    if count >= 8:
-        pts = np.empty((count, 2))
-        j = 0
-        for k in range(m):
-            if near[k]:
-                pts[j, 0] = band[k, 0]
-                pts[j, 1] = band[k, 1]
-                j += 1
+    pts = camera_facing(band, c0x, c0y, view_x, view_y)
+    if pts.shape[0] < 8:
+        pts = band
     cx, cy = circle_centre_known_radius(pts, radius, c0x, c0y, 5)
     return True, cx, cy, r_free
 
