@@ -363,7 +363,8 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
             gripper = at_close or gripper
         outcome = judge_pick(PickEvidence(target=target, result=result, gripper=gripper, before=before, after=after,
                                           slip_m=slip, contacts=contacts, stall_check=stall, perception=verdict,
-                                          hold_s=hold_s, source=_source_of(truth, gripper), aborted=bool(aborted)),
+                                          hold_s=hold_s, source=_source_of(truth, gripper), aborted=bool(aborted),
+                                          target_xy=_planned_xy(plan)),
                              header=node.header(parent=trajectory.id), plan_id=plan.header.id,
                              trajectory_id=trajectory.id)
         if outcomes_key:
@@ -415,6 +416,13 @@ def _predict_stall(node: Node, plan, gripper: GripperState | None):
     except GloveboxError as exc:
         node.log.info("no stall-pattern check for %s: %s", plan.object, exc)
         return None
+
+
+def _planned_xy(plan) -> tuple[float, float] | None:
+    """Where the plan had its object (base-centre x, y, metres): perception's detection it was planned from."""
+    if plan.detected is None:
+        return None
+    return float(plan.detected.position[0]), float(plan.detected.position[1])
 
 
 def _source_of(truth: SimTruth | None, gripper: GripperState | None) -> str:

@@ -17,8 +17,8 @@ After the trajectory (grasp, lift, retreat) and a hold of ``hold_s`` seconds, th
 
 The first of these that fails is the ``reason``; a pick aborted at the end of the close on a stall-pattern
 mismatch (``aborted``) is not held for that reason. Neighbours displaced: the largest horizontal displacement
-|xy_after − xy_before| of any other object (0 when the poses are unknown). Deterministic: the same evidence gives
-the same outcome.
+|xy_after − xy_before| of any other object than the one picked at (0 when the poses are unknown). Deterministic:
+the same evidence gives the same outcome.
 """
 
 from __future__ import annotations
@@ -51,7 +51,9 @@ class PickEvidence(msgspec.Struct, kw_only=True, frozen=True):
     target's ``contacts`` at the end (when the source can tell); the ``stall_check`` ("" not checked, "ok", or the
     mismatch); the ``perception`` verdict (PERCEPTION_VERDICTS); ``hold_s`` held, ``lift_m`` the planned lift, the
     robot ``source``; ``aborted``: the pick was stopped at the end of the close because the stall pattern did not
-    match (the hand opened, the arm backed off)."""
+    match (the hand opened, the arm backed off); ``target_xy``: where the plan had the target (base-centre x, y,
+    metres), which names the object picked at when the world has none called ``target`` (perception gave it
+    another object's label), so that it is not counted as a displaced neighbour."""
 
     target: str
     result: ExecutionResult
@@ -66,6 +68,17 @@ class PickEvidence(msgspec.Struct, kw_only=True, frozen=True):
     lift_m: float = 0.10
     source: str = ""
     aborted: bool = False
+    target_xy: tuple[float, float] | None = None
+
+
+def _picked_at(e: PickEvidence, name: str, pose: Pose) -> bool:
+    """``name`` is the object the pick was aimed at: the target by name, or, when the world has no object of that
+    name, the one that stood within OLD_PLACE_M of where the plan had it."""
+    if name == e.target:
+        return True
+    if e.target in e.before or e.target_xy is None:
+        return False
+    return float(np.hypot(pose.position[0] - e.target_xy[0], pose.position[1] - e.target_xy[1])) <= OLD_PLACE_M
 
 
 def judge_pick(e: PickEvidence, header: Header | None = None, plan_id: str = "",
@@ -78,7 +91,7 @@ def judge_pick(e: PickEvidence, header: Header | None = None, plan_id: str = "",
         lift = float(e.after[e.target].position[2]) - float(e.before[e.target].position[2])
     lifted = lift is not None and lift >= HELD_MIN_LIFT_M
     moved = [float(np.hypot(e.after[n].position[0] - p.position[0], e.after[n].position[1] - p.position[1]))
-             for n, p in e.before.items() if n != e.target and n in e.after]
+             for n, p in e.before.items() if n in e.after and not _picked_at(e, n, p)]
     reason = ""
     if e.aborted:
         reason = (f"aborted: the stall pattern does not match the planned object: {e.stall_check}; the hand opened "

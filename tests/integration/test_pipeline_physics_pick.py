@@ -124,6 +124,7 @@ def test_a_misidentified_object_shows_in_the_stall_pattern_and_the_pick_is_abort
     assert (o.object, o.held, o.aborted, o.lifted) == ("medium_can", False, True, False), o
     assert o.reason.startswith("aborted: the stall pattern does not match the planned object: finger")
     assert o.stall_check and o.stall_check != "ok" and o.finger_positions and max(o.finger_positions) < 255
+    assert o.neighbours_displaced_m < 0.01  # the small can picked at under the medium can's label is no neighbour
     reports = [decode(m.payload, ExecutionReport) for m in by_key[keys.executor_results(ns)]]
     assert (reports[0].success, reports[0].reason) == (False, "aborted")
     assert reports[0].result is not None and reports[0].result.reason == "stopped"

@@ -114,3 +114,19 @@ def test_stall_check_text_compares_the_fingers_with_the_prediction():
     assert "finger B stopped at 130 (expected 94 ± 12)" in stall_check_text(expected, smaller)
     assert stall_check_text(None, grip) == ""
     assert stall_check_text(expected, msgspec.structs.replace(grip, object_detected=[], finger_positions=[])) == ""
+
+
+def test_the_object_picked_at_under_another_label_is_not_a_displaced_neighbour():
+    """Perception called the small can a medium can: the world has no medium can, and the small can that stood where
+    the plan had the target is the one the hand pushed, not a neighbour. A real neighbour still counts."""
+    e = _evidence()
+    before = {"small_can": _pose(0.45, 0.10, 0.0), "large_can": _pose(0.30, -0.20, 0.0)}
+    after = {"small_can": _pose(0.474, 0.10, 0.0), "large_can": _pose(0.30, -0.205, 0.0)}
+    mislabelled = dict(target="medium_can", before=before, after=after, aborted=True, stall_check="B stopped early")
+    out = judge_pick(_evidence(**mislabelled, target_xy=(0.45, 0.10)))
+    assert out.neighbours_displaced_m == pytest.approx(0.005)  # the large can, not the 24 mm of the small can
+    without = judge_pick(_evidence(**mislabelled))
+    assert without.neighbours_displaced_m == pytest.approx(0.024)  # no planned place: every other object counts
+    far = judge_pick(_evidence(**mislabelled, target_xy=(0.45 + OLD_PLACE_M + 0.01, 0.10)))
+    assert far.neighbours_displaced_m == pytest.approx(0.024)
+    assert e.target_xy is None
