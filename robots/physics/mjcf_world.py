@@ -38,8 +38,10 @@ from robots.robot_model import ARM_JOINTS, TCP_FRAME, URDF_FILE
 HAND_LINKS = ("finger_a", "finger_b", "finger_c")
 """URDF links the physics hand replaces."""
 
-RING_SEGMENTS = 16
-"""Boxes in a tube or bowl wall (as robots/collision_model.py builds a bowl)."""
+RING_SEGMENTS = 48
+"""Boxes in a tube or bowl wall: 7.5° between neighbours, so a wall is round to a fingertip. (With 16, the planner's
+collision model's count, the 22.5° creases between boxes caught fingertips that slide off a round wall: the large
+bowl's lip pinch held 35 % on the 16-box bowl and 0 % on this one; docs/robotiq_3f.md.)"""
 
 # contact groups: robot geoms (arm, hand) touch the world and objects, not each other
 _ROBOT = {"contype": "2", "conaffinity": "4"}

@@ -135,15 +135,17 @@ def test_the_expected_range_decides_not_the_planned_pose_alone():
     assert not check_stall_pattern(expected, seen(70, 150)).ok  # A's range is a point
 
 
-def test_a_rim_wrap_whose_fingers_can_stop_two_ways_is_predicted_as_a_range_and_not_aborted(checker):
-    """The small bowl's rim wrap seats the bowl tilted in the palm; finger B then catches the rim or slides over it
-    depending on a tenth of a millimetre: the prediction spans both, and the trial is checked against that."""
+def test_a_rim_wrap_is_checked_against_the_predicted_range_and_held(checker):
+    """The small bowl's rim wrap: the prediction closes the hand at the planned pose and beside it, and the trial's
+    stall pattern lies within that range (a finger that catches the rim or slides over it would widen it)."""
     at = (0.3396, -0.2111)
     plan = _plan(checker, "small_bowl", at)
     assert plan.strategy == "bowl_rim" and plan.mode == "basic"
     expected = expected_for_plan(plan)
-    spans = {f.finger: f.position_high - f.position_low for f in expected.fingers}
-    assert max(spans.values()) > 2 * expected.tolerance, spans
+    assert all(f.position_low <= f.position <= f.position_high for f in expected.fingers)
     out = _trial(plan, "small_bowl", at, expected=expected)
     assert out.stall_check is not None and out.stall_check.ok, out.reason
+    seen = {f.finger: f.position for f in out.fingers}
+    for f in expected.fingers:
+        assert f.position_low - expected.tolerance <= seen[f.finger] <= f.position_high + expected.tolerance
     assert out.held, out.reason
