@@ -3,9 +3,9 @@
 The Robotiq closes each finger at the set speed until the motor current passes the force setting; a finger
 that stops that way before its full-closure stop reports "object detected" (manual, gDTx status) and keeps
 its grip force. Here: each active finger's drive target runs from its present tendon length towards full
-closure at ``CLOSING_RATE_RAD_S``; a finger is *stalled* once its tendon has stayed within ``STALL_BAND_RAD``
-(one position count) for ``STALL_TIME_S`` while its drive pushes with at least ``STALL_FORCE_FRACTION`` of its
-limit. Stalled before ``TENDON_FULL_RAD − FULL_MARGIN_RAD``: object detected. The target keeps running,
+closure at the mode's closing rate (robotiq_hand.py ``closing_rate_rad_s``); a finger is *stalled* once its tendon
+has stayed within one position count for ``STALL_TIME_S`` while its drive pushes with at least
+``STALL_FORCE_FRACTION`` of its limit. Stalled before full closure less ``FULL_MARGIN_RAD``: object detected. The target keeps running,
 so the saturated drive keeps squeezing with the grip force, as the real gripper does.
 
 The Robotiq's fingers are driven through worm gears, which an object cannot backdrive: a finger that has closed
@@ -22,20 +22,24 @@ import numpy as np
 
 from robots.physics.mjcf_world import PhysicsWorld
 from robots.physics.robotiq_hand import (
-    CLOSING_RATE_RAD_S,
     DRIVE_TORQUE_MAX_NM,
     FINGERS,
     ROBOTIQ_POSITION_MAX,
-    TENDON_FULL_RAD,
     active_fingers,
+    closing_rate_rad_s,
     robotiq_position,
+    tendon_full_rad,
 )
 
-STALL_BAND_RAD = TENDON_FULL_RAD / ROBOTIQ_POSITION_MAX
-"""A stalled finger's tendon stays within this of where it was STALL_TIME_S ago: one Robotiq position count
-(≈ 0.01 rad), what the gripper itself can see. (An instantaneous-speed rule, |dL/dt| < 0.02 rad/s, missed fingers
-that stood still to within a tenth of a count but chattered at ±0.05 rad/s against the worm-gear brake: B and C on
-the sealing tape's top pinch, stopped exactly where predicted and aborted as "did not detect".)"""
+
+def stall_band_rad(mode: str) -> float:
+    """A stalled finger's tendon stays within this of where it was STALL_TIME_S ago: one Robotiq position count
+    (≈ 0.01 rad), what the gripper itself can see. (An instantaneous-speed rule, |dL/dt| < 0.02 rad/s, missed
+    fingers that stood still to within a tenth of a count but chattered at ±0.05 rad/s against the worm-gear brake:
+    B and C on the sealing tape's top pinch, stopped exactly where predicted and aborted as "did not detect".)"""
+    return tendon_full_rad(mode) / ROBOTIQ_POSITION_MAX
+
+
 STALL_TIME_S = 0.10
 STALL_FORCE_FRACTION = 0.9
 FULL_MARGIN_RAD = 0.05
@@ -61,6 +65,9 @@ class HandCloser:
     def __init__(self, world: PhysicsWorld):
         self.world = world
         self.fingers = active_fingers(world.mode)
+        self.full_rad = tendon_full_rad(world.mode)
+        self.rate_rad_s = closing_rate_rad_s(world.mode)
+        self.band_rad = stall_band_rad(world.mode)
         self.closing = False
         self._still_s = dict.fromkeys(FINGERS, 0.0)
         self._anchor = dict.fromkeys(FINGERS, 0.0)
@@ -89,12 +96,12 @@ class HandCloser:
         d = self.world.data
         for f in self.fingers:
             a = self.world.finger_act[f]
-            d.ctrl[a] = min(d.ctrl[a] + CLOSING_RATE_RAD_S * dt, TENDON_FULL_RAD)
+            d.ctrl[a] = min(d.ctrl[a] + self.rate_rad_s * dt, self.full_rad)
             b = self._brake[f]
             d.ctrl[b] = max(d.ctrl[b], float(d.ten_length[self.world.finger_tendon[f]]) - RATCHET_SLACK_RAD)
             length = float(d.ten_length[self.world.finger_tendon[f]])
             pushing = abs(float(d.actuator_force[a])) >= STALL_FORCE_FRACTION * DRIVE_TORQUE_MAX_NM
-            if pushing and abs(length - self._anchor[f]) < STALL_BAND_RAD:
+            if pushing and abs(length - self._anchor[f]) < self.band_rad:
                 self._still_s[f] += dt
             else:  # moving (or not pushing): the window starts again here
                 self._still_s[f], self._anchor[f] = 0.0, length
@@ -103,7 +110,7 @@ class HandCloser:
 
     def settled(self) -> bool:
         """Every closing finger has stalled or reached full closure."""
-        return all(self._stalled[f] or self._length(f) >= TENDON_FULL_RAD - FULL_MARGIN_RAD / 5
+        return all(self._stalled[f] or self._length(f) >= self.full_rad - FULL_MARGIN_RAD / 5
                    for f in self.fingers)
 
     def states(self) -> list[FingerState]:
@@ -111,8 +118,8 @@ class HandCloser:
         for f in FINGERS:
             length = self._length(f)
             stalled = self._stalled[f]
-            out.append(FingerState(finger=f, position=robotiq_position(length), tendon_rad=length, stalled=stalled,
-                                   object_detected=stalled and length < TENDON_FULL_RAD - FULL_MARGIN_RAD))
+            out.append(FingerState(finger=f, position=robotiq_position(length, self.world.mode), tendon_rad=length, stalled=stalled,
+                                   object_detected=stalled and length < self.full_rad - FULL_MARGIN_RAD))
         return out
 
 

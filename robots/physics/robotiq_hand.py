@@ -51,10 +51,29 @@ PHALANX_LENGTHS_M = (0.050, 0.035, 0.035)
 assert abs(sum(PHALANX_LENGTHS_M) - FINGER_LENGTH_M) < 1e-12
 JOINT_RANGES_RAD = ((0.0, 1.22), (0.0, 1.57), (0.0, 1.05))
 """Proximal 0–70°, medial 0–90°, distal 0–60° of flexion."""
-TENDON_COEF = (1.0, 0.6, 0.4)
-"""Tendon length L = Σ c_i · j_i: the drive's torque on j2 and j3 relative to j1 (the linkage's transmission)."""
-TENDON_FULL_RAD = sum(c * hi for c, (_, hi) in zip(TENDON_COEF, JOINT_RANGES_RAD, strict=True))
-"""Tendon length at full closure (every phalanx at its flexion stop)."""
+WRAP_TENDON_COEF = (1.0, 0.6, 0.4)
+"""Tendon length L = Σ c_i · j_i in basic, wide and scissor mode: the drive's torque on j2 and j3 relative to j1
+(the linkage's transmission). A blocked proximal phalanx lets the medial and distal ones wrap the object."""
+PINCH_TENDON_COEF = (1.0, 0.45, 0.25)
+"""The transmission in pinch mode, the fingertip grip (thesis §5.1.1: pinch mode "pinches the fingertips of all
+fingers together in a precision grasp type"). A load F on the fingertip, 0.12 m from the knuckle, 0.07 m from the
+medial hinge and 0.035 m from the distal one, balances the drive's tension T at the knuckle: T = 0.12 F. The medial
+hinge then gets c₂ · 0.12 F of drive against 0.07 F of load, and the distal one c₃ · 0.12 F against 0.035 F. With
+c₂ < 7/12 and c₃ < 3.5/12 the load wins, so a fingertip contact presses both phalanges against their straight
+stops and the tip stays where it touched. With the wrap coefficients (0.6 > 7/12, 0.4 > 3.5/12) the distal phalanx
+curls under the load and the tip slides: over a bowl's lip, or off a box's edge (docs/robotiq_3f.md)."""
+
+
+def tendon_coef(mode: str) -> tuple[float, float, float]:
+    """The drive tendon's coefficients (c₁, c₂, c₃) of the fingers in gripper ``mode``."""
+    return PINCH_TENDON_COEF if mode == "pinch" else WRAP_TENDON_COEF
+
+
+def tendon_full_rad(mode: str) -> float:
+    """Tendon length at full closure in ``mode``: every phalanx at its flexion stop (rad)."""
+    return sum(c * hi for c, (_, hi) in zip(tendon_coef(mode), JOINT_RANGES_RAD, strict=True))
+
+
 SPRING_STIFFNESS_NM_RAD = 0.3
 SPRING_PRELOAD_RAD = 0.8
 """The medial/distal springs' rest angle is −0.8 rad behind their 0 stop: a preload of 0.24 N·m holds them
@@ -70,8 +89,14 @@ BRAKE_TORQUE_MAX_NM = 2.0 * DRIVE_TORQUE_MAX_NM
 resists being pushed open with its drive's torque plus this much (the gear's holding strength; not in the
 datasheet, an assumption: twice the drive, so the two fingers B and C of a pinch cannot push A open)."""
 BRAKE_KP = 10 * DRIVE_KP
-CLOSING_RATE_RAD_S = CLOSING_SPEED_MAX_M_S / FINGER_LENGTH_M * (TENDON_FULL_RAD / JOINT_RANGES_RAD[0][1])
-"""Tendon target rate: the fingertip moves at the maximum closing speed while the finger turns as one piece."""
+
+
+def closing_rate_rad_s(mode: str) -> float:
+    """Tendon target rate in ``mode`` (rad/s): the fingertip moves at the maximum closing speed while the finger
+    turns as one piece."""
+    return CLOSING_SPEED_MAX_M_S / FINGER_LENGTH_M * (tendon_full_rad(mode) / JOINT_RANGES_RAD[0][1])
+
+
 FINGER_MASS_KG = (0.09, 0.05, 0.03)
 ROBOTIQ_POSITION_MAX = 255
 """The Robotiq reports finger positions as 0 (open) … 255 (closed)."""
@@ -127,15 +152,15 @@ def add_hand(palm: ET.Element, tendon: ET.Element, actuator: ET.Element, mode: s
                           pos=_fmt([length / 2, 0, 0]), mass=str(mass), **{"class": geom_class})
             parent, pos = body, np.array([length, 0.0, 0.0])
         t = ET.SubElement(tendon, "fixed", name=f"finger_{f}_drive")
-        for i, c in enumerate(TENDON_COEF, start=1):
+        for i, c in enumerate(tendon_coef(mode), start=1):
             ET.SubElement(t, "joint", joint=f"finger_{f}_{i}", coef=str(c))
         ET.SubElement(actuator, "position", name=f"finger_{f}_drive", tendon=f"finger_{f}_drive",
-                      kp=f"{DRIVE_KP:.6g}", kv="0.05", ctrlrange=f"0 {TENDON_FULL_RAD:.6g}",
+                      kp=f"{DRIVE_KP:.6g}", kv="0.05", ctrlrange=f"0 {tendon_full_rad(mode):.6g}",
                       forcerange=f"{-DRIVE_TORQUE_MAX_NM:.6g} {DRIVE_TORQUE_MAX_NM:.6g}")
         # the worm gear: pushes only in the closing direction, only when the finger is pushed back open past the
         # ratchet target hand_control.py sets (its length while closing), up to BRAKE_TORQUE_MAX_NM
         ET.SubElement(actuator, "position", name=f"finger_{f}_brake", tendon=f"finger_{f}_drive",
-                      kp=f"{BRAKE_KP:.6g}", kv="0.05", ctrlrange=f"0 {TENDON_FULL_RAD:.6g}",
+                      kp=f"{BRAKE_KP:.6g}", kv="0.05", ctrlrange=f"0 {tendon_full_rad(mode):.6g}",
                       forcerange=f"0 {BRAKE_TORQUE_MAX_NM:.6g}")
 
 
@@ -144,6 +169,6 @@ def active_fingers(mode: str) -> tuple[str, ...]:
     return ("b", "c") if mode == "scissor" else FINGERS
 
 
-def robotiq_position(tendon_rad: float) -> int:
-    """The Robotiq's 0–255 finger position of a drive tendon length (radians)."""
-    return int(round(ROBOTIQ_POSITION_MAX * min(max(tendon_rad / TENDON_FULL_RAD, 0.0), 1.0)))
+def robotiq_position(tendon_rad: float, mode: str) -> int:
+    """The Robotiq's 0–255 finger position of a drive tendon length (radians) in ``mode``."""
+    return int(round(ROBOTIQ_POSITION_MAX * min(max(tendon_rad / tendon_full_rad(mode), 0.0), 1.0)))

@@ -14,7 +14,7 @@ from robots.glovebox import GloveboxConfig
 from robots.physics.hand_control import HandCloser
 from robots.physics.materials import load_object_physics, validate_physics
 from robots.physics.mjcf_world import PlacedObject, build_world
-from robots.physics.robotiq_hand import FINGERS, TENDON_FULL_RAD, active_fingers
+from robots.physics.robotiq_hand import FINGERS, active_fingers, tendon_full_rad
 from robots.robot_model import URDF_FILE, fk_tcp, joint_limits
 
 
@@ -114,14 +114,16 @@ def test_hand_has_three_underactuated_fingers(catalog_world):
     assert active_fingers("scissor") == ("b", "c")
 
 
-def _close_on(mode, catalog_name=None):
+def _close_on(mode, catalog_name=None, centre_beyond_tcp_m=None):
     """The hand welded in a side grasp (TCP 0.09 m above the floor, approach along the base x, closing along the
-    base y), closing on a catalog can whose side is 1 cm from the palm, or on nothing."""
+    base y), closing on a catalog can whose side is 1 cm from the palm (or whose axis is ``centre_beyond_tcp_m``
+    beyond the TCP), or on nothing."""
     rot = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])  # TCP axes x = base x, y = −base z, z = base y
     objects = []
     if catalog_name:
         r = default_catalog().get(catalog_name).radius
-        objects = [PlacedObject(catalog_name=catalog_name, x=0.5 + r + 0.01 - 0.035, y=0.0)]
+        x = 0.5 + (r + 0.01 - 0.035 if centre_beyond_tcp_m is None else centre_beyond_tcp_m)
+        objects = [PlacedObject(catalog_name=catalog_name, x=x, y=0.0)]
     w = build_world(objects, mode=mode, hand_at=(np.array([0.5, 0.0, 0.09]), rot))
     hand = HandCloser(w)
     hand.close()
@@ -135,12 +137,27 @@ def _close_on(mode, catalog_name=None):
     return hand.states(), q
 
 
-def test_free_closing_is_rigid_then_full_and_reports_no_object():
-    states, q = _close_on("basic")
+@pytest.mark.parametrize("mode", ["basic", "pinch"])
+def test_free_closing_is_rigid_then_full_and_reports_no_object(mode):
+    states, q = _close_on(mode)
     for s in states:
         assert s.stalled is False or s.object_detected is False
-        assert s.tendon_rad == pytest.approx(TENDON_FULL_RAD, abs=0.02)
+        assert s.tendon_rad == pytest.approx(tendon_full_rad(mode), abs=0.02)
         assert s.position >= 250 and not s.object_detected
+
+
+def test_a_fingertip_contact_keeps_a_pinch_finger_straight_and_curls_a_wrap_finger():
+    """The small can's axis where a pinch's fingertips meet a 6 cm width: only the tips touch it. In pinch mode the
+    tip load presses the medial and distal phalanges against their straight stops (robotiq_hand.PINCH_TENDON_COEF);
+    with the wrap transmission of the other modes the same load curls the distal phalanx."""
+    from robots.gripper import pinch_contact_beyond_tcp_m
+
+    beyond = pinch_contact_beyond_tcp_m(0.06)
+    pinch, q_pinch = _close_on("pinch", "small_can", centre_beyond_tcp_m=beyond)
+    assert [s.object_detected for s in pinch] == [True, True, True]
+    assert all(q_pinch[f][1] < 0.05 and q_pinch[f][2] < 0.05 for f in FINGERS), q_pinch
+    _, q_wrap = _close_on("basic", "small_can", centre_beyond_tcp_m=beyond)
+    assert max(q_wrap[f][1] + q_wrap[f][2] for f in FINGERS) > 0.2, q_wrap
 
 
 def test_distal_phalanges_wrap_when_the_proximal_is_blocked():
