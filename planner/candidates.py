@@ -20,9 +20,10 @@ vertical through o.
   robots/gripper.py's ``pinch_contact_beyond_tcp_m``) on the axis ``PINCH_DEPTH_M`` below the top; the approach
   is therefore straight above.
 - bowl, lip (pinch on the wall): rim point p_k = o + R_z(kΔ)·(−r·x̂₀) (the lip nearest the robot first,
-  then walking the lip, k = 0..12), x = −ẑ, z = ±radial (the thesis's fig. 5.10: the fingers close across
-  the wall), the sign pointing away from the robot (the wrist's natural roll), the pinch contact at the
-  wall's mid-thickness ``PINCH_DEPTH_M`` below the rim. Then (ours) the walk again with the hand rolled by π.
+  then walking the lip, k = 0..12), x = −ẑ, z = +radial (the thesis's fig. 5.10: "the z-axis is pointed
+  radially out"; the fingers close across the wall, B and C outside it, A inside). Ours: the pinch is set
+  ``LIP_DEPTH_M`` below the rim along the wall and the hand ``LIP_HAND_INSET_M`` nearer the bowl's axis
+  (``bowl_lip``: the contacts that carry the bowl's moment). Then the walk again with the hand rolled by π.
 - box, lying (long side horizontal): top-down pinch, x = −ẑ, z across the shorter horizontal side (then
   the same rolled by π, then across the longer side when it fits).
 - box, standing (long side vertical and narrow enough): side grasp like a cylinder on the face turned to
@@ -69,6 +70,12 @@ PALM_CLEARANCE_M = 0.01
 
 PINCH_DEPTH_M = 0.01
 """How far below a top edge or rim the pinch contact lies."""
+
+LIP_DEPTH_M = 0.015
+"""A bowl lip pinch: how far below the rim, along the wall, the point lies where a centred pinch would meet."""
+
+LIP_HAND_INSET_M = 0.015
+"""A bowl lip pinch: how far nearer the bowl's axis than that point the hand stands (m)."""
 
 RIM_WRAP_DEPTH_M = 0.02
 """A bowl's rim wrap: how far below the rim the closing fingertips reach the rim's radius (they then close on
@@ -209,23 +216,23 @@ def bowl_wall_slope_rad(obj: GraspObject) -> float:
     return math.atan2(bowl.radius - bowl.base_radius, bowl.height)
 
 
-def bowl_wall_inset_m(obj: GraspObject) -> float:
-    """How far inside the rim (m, horizontally) the wall's mid-thickness is ``PINCH_DEPTH_M`` below the rim:
-    PINCH_DEPTH_M · tan(bowl_wall_slope_rad)."""
-    return PINCH_DEPTH_M * math.tan(bowl_wall_slope_rad(obj))
-
-
 def bowl_lip(obj: GraspObject, base: np.ndarray, mirrored: bool = False) -> list[GraspCandidate]:
+    """The lip pinch, thesis-oriented (z radially out: fingers B and C on the outer face, A on the inner one) and
+    set a little off centre (ours). A lip pinch carries the bowl's moment about the rim's tangent: m·g times the
+    distance in from the lip to the centre of mass, 1.5 N·m for the large bowl (1.71 kg, 9 cm). Two fingertips that
+    meet across a 4 mm wall have no lever against it, and the bowl pivots out of them. With the hand
+    ``LIP_HAND_INSET_M`` nearer the axis, B and C reach the outer face first and lower down, and A presses on the
+    inner face higher up. Outside low and inside high is the couple that holds the bowl up, and the two fingers
+    carry the lower contact's larger force (docs/robotiq_3f.md, "The large bowl"). The TCP is where a centred pinch
+    ``LIP_DEPTH_M`` below the rim along the wall's mid-thickness would put it, moved ``LIP_HAND_INSET_M`` in.
+    ``mirrored``: the hand rolled by π (A outside)."""
     o = np.asarray(obj.start, dtype=float)  # centre of the rim circle
     radial = _turns(-horizontal_direction(base, o), _SIDE_ANGLES)
-    # the pinch contact on the wall's mid-thickness PINCH_DEPTH_M below the rim (a sloped wall is further in there)
-    r_contact = obj.radius - obj.wall_m / 2 - bowl_wall_inset_m(obj)
-    tcps = o + r_contact * radial + np.array([0.0, 0.0, pinch_tcp_above_edge_m(obj.wall_m)])
-    # closing along the radius, pointed away from the robot: with x down that is the wrist's natural roll
-    # (at q = 0 the TCP's z is up and x forward; pitching x down turns z away from the base)
-    away = np.sign(np.sum(radial[:, :2] * (tcps[:, :2] - base[:2]), axis=1))
-    away[away == 0] = 1.0
-    closing = radial * away[:, None] * (-1.0 if mirrored else 1.0)
+    slope = bowl_wall_slope_rad(obj)  # a sloped wall is further in below the rim
+    r_point = obj.radius - obj.wall_m / 2 - LIP_DEPTH_M * math.sin(slope) - LIP_HAND_INSET_M
+    z_point = -LIP_DEPTH_M * math.cos(slope) + pinch_contact_beyond_tcp_m(obj.wall_m)
+    tcps = o + r_point * radial + np.array([0.0, 0.0, z_point])
+    closing = radial * (-1.0 if mirrored else 1.0)
     rots = frames_from_x_z(np.tile(DOWN, (len(radial), 1)), closing)
     labels = ["lip nearest the robot"] + [f"lip rotated {a:.1f} rad" for a in _SIDE_ANGLES[1:]]
     if mirrored:
@@ -262,7 +269,7 @@ def bowl_rim(obj: GraspObject, base: np.ndarray) -> list[GraspCandidate]:
 
 
 def bowl_lip_mirrored(obj: GraspObject, base: np.ndarray) -> list[GraspCandidate]:
-    """The lip walk again with the hand rolled by π (finger A inside the bowl instead of outside)."""
+    """The lip walk again with the hand rolled by π (finger A outside the bowl, B and C inside)."""
     return bowl_lip(obj, base, mirrored=True)
 
 

@@ -83,10 +83,14 @@ def test_the_planners_pinch_contact_is_where_the_physics_fingertips_touch(name, 
     world = build_world([], mode="pinch", hand_at=(c.position, c.rotation))
     tips = _inner_tip_edges(world, pinch_closure_angle_rad(width))
     top = obj.position[2] + (obj.height if strategy != "box_top" else C.pinched_part(obj)[2])
-    for p in tips.values():  # TCP frame: x down here, so the contact's height is the TCP's minus x
-        assert c.position[2] - p[0] == pytest.approx(top - C.PINCH_DEPTH_M, abs=1e-9)
-    if strategy == "bowl_lip":  # on the sloped wall's mid-thickness at that depth
+    depth = C.PINCH_DEPTH_M
+    if strategy == "bowl_lip":  # the sloped wall's mid-thickness LIP_DEPTH_M down along it, the hand set in from it
         bowl = next(p for p in default_catalog().get(name).parts if p.shape == "bowl")
-        r_mid = bowl.radius - bowl.thickness / 2 - C.PINCH_DEPTH_M * (bowl.radius - bowl.base_radius) / bowl.height
-        assert np.linalg.norm(c.position[:2] - np.array([0.5, 0.1])) == pytest.approx(r_mid, abs=1e-9)
+        slope = np.arctan2(bowl.radius - bowl.base_radius, bowl.height)
+        depth = C.LIP_DEPTH_M * np.cos(slope)
+        r_mid = bowl.radius - bowl.thickness / 2 - C.LIP_DEPTH_M * np.sin(slope)
+        assert np.linalg.norm(c.position[:2] - np.array([0.5, 0.1])) == pytest.approx(r_mid - C.LIP_HAND_INSET_M,
+                                                                                     abs=1e-9)
+    for p in tips.values():  # TCP frame: x down here, so the contact's height is the TCP's minus x
+        assert c.position[2] - p[0] == pytest.approx(top - depth, abs=1e-9)
     assert tips["b"][2] - tips["a"][2] == pytest.approx(width, abs=1e-9)

@@ -82,14 +82,20 @@ def test_bowl_lip_pinch_points_down_onto_the_lip_and_walks_around_it():
     centre = np.array([0.5, -0.1])
     first = cands[0].position[:2] - centre
     assert np.dot(first, centre) < 0  # the lip nearest the robot first
+    slope = math.atan2(0.10 - 0.06, 0.075)  # the wall leans in towards the base
+    wall_r = obj.radius - obj.wall_m / 2 - C.LIP_DEPTH_M * math.sin(slope)
+    rolled = [c for c in cands if "rolled" in c.label]
+    assert len(rolled) == len(cands) / 2
     for c in cands:
         assert np.allclose(c.rotation[:, 0], [0, 0, -1])
         radial = c.position[:2] - centre
-        assert np.linalg.norm(radial) == pytest.approx(obj.radius - obj.wall_m / 2 - C.bowl_wall_inset_m(obj))
-        closing = c.rotation[:2, 2]
-        assert abs(abs(np.dot(closing, radial / np.linalg.norm(radial))) - 1.0) < 1e-9  # fingers across the wall
-        contact = c.position + pinch_contact_beyond_tcp_m(obj.wall_m) * c.rotation[:, 0]
-        assert contact[2] == pytest.approx(obj.height - C.PINCH_DEPTH_M)
+        out = radial / np.linalg.norm(radial)
+        # the hand LIP_HAND_INSET_M nearer the axis than the wall's mid-thickness LIP_DEPTH_M below the rim
+        assert np.linalg.norm(radial) == pytest.approx(wall_r - C.LIP_HAND_INSET_M)
+        meet = c.position + pinch_contact_beyond_tcp_m(obj.wall_m) * c.rotation[:, 0]
+        assert meet[2] == pytest.approx(obj.height - C.LIP_DEPTH_M * math.cos(slope))
+        # the fingers close across the wall: z radially out (B and C outside, thesis fig. 5.10), in when rolled by π
+        assert np.dot(c.rotation[:2, 2], out) == pytest.approx(-1.0 if "rolled" in c.label else 1.0)
 
 
 def test_box_lying_gets_top_pinches_and_standing_gets_side_grasps_slid_along_the_long_side():
