@@ -5,8 +5,8 @@ that stops that way before its full-closure stop reports "object detected" (manu
 its grip force. Here: each active finger's drive target runs from its present tendon length towards full
 closure at the mode's closing rate (robotiq_hand.py ``closing_rate_rad_s``); a finger is *stalled* once its tendon
 has stayed within one position count for ``STALL_TIME_S`` while its drive pushes with at least
-``STALL_FORCE_FRACTION`` of its limit. Stalled before full closure less ``FULL_MARGIN_RAD``: object detected. The target keeps running,
-so the saturated drive keeps squeezing with the grip force, as the real gripper does.
+``STALL_FORCE_FRACTION`` of its limit. Stalled before full closure less ``FULL_MARGIN_RAD``: object detected. The
+target keeps running, so the saturated drive keeps squeezing with the grip force, as the real gripper does.
 
 The Robotiq's fingers are driven through worm gears, which an object cannot backdrive: a finger that has closed
 stays closed against a push (two fingers B and C squeezing against A do not open A). Modelled as a second,
@@ -118,7 +118,8 @@ class HandCloser:
         for f in FINGERS:
             length = self._length(f)
             stalled = self._stalled[f]
-            out.append(FingerState(finger=f, position=robotiq_position(length, self.world.mode), tendon_rad=length, stalled=stalled,
+            out.append(FingerState(finger=f, position=robotiq_position(length, self.world.mode), tendon_rad=length,
+                                   stalled=stalled,
                                    object_detected=stalled and length < self.full_rad - FULL_MARGIN_RAD))
         return out
 
