@@ -149,3 +149,15 @@ def test_a_rim_wrap_is_checked_against_the_predicted_range_and_held(checker):
     for f in expected.fingers:
         assert f.position_low - expected.tolerance <= seen[f.finger] <= f.position_high + expected.tolerance
     assert out.held, out.reason
+
+
+def test_the_large_bowl_lip_pinch_carries_the_bowl_up(checker):
+    """The 1.71 kg bowl on its 4 mm lip: B and C outside, A inside (the thesis's roll), the hand set nearer the axis
+    so the outer contact is low and the inner one high. The bowl rises with the hand and does not pivot out."""
+    plan = _plan(checker, "large_bowl")
+    assert (plan.strategy, plan.mode) == ("bowl_lip", "pinch")
+    out = _trial(plan, "large_bowl", expected=expected_for_plan(plan))
+    assert out.held, out.reason
+    assert out.lift_height_m > 0.09  # its centre of mass rose with the hand: no pivot about the lip
+    assert [f.object_detected for f in out.fingers] == [True, True, True]
+    assert out.weight_n == pytest.approx(1.71 * 9.81, rel=1e-6)
