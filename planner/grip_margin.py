@@ -9,9 +9,15 @@ Two terms, both in [0, 1], multiplied:
   which the tips reach the width w across the closing direction (``pinch_closure_angle_rad``). A fingertip stays
   where it touches when d lies inside the friction cone about the surface's inward normal −n: the angle
   γ = ∠(d, −n) ≤ atan μ. Margin = min over the closing fingers of (atan μ − γ) / atan μ, clipped to [0, 1].
-  Surfaces in the TCP frame: a can's or box's vertical side is parallel to x (γ = θ); a bowl wall leaning α from
-  the vertical gives γ = |θ − α| on its outer face and θ + α on its inner face (the inside fingertip is pushed up
-  the wall and over the rim: 0 margin for the catalog bowls' lips, which is what the physics shows).
+  Surfaces in the TCP frame: a can's or box's vertical side is parallel to x (γ = θ).
+- **a sloped bowl lip** instead: the lip pinch is set off centre (planner/candidates.py ``bowl_lip``), so the
+  contacts are not two fingertips meeting at angle θ, and the fingers on the wall's outer face, which leans α
+  from the vertical and faces down and out, push the bowl up along that face's normal. The inner face's fingers
+  push it down. Margin = the net lift the normals give at full grip force against the weight,
+  clip((n_out − n_in) · F · sin α / (m · g), 0, 1), F = 60 N per finger (docs/robotiq_3f.md). With B and C
+  outside (the thesis's roll) the large bowl gets 28 N against 16.8 N: 1. Rolled by π, with A outside, it gets
+  −28 N: 0, and the physics agrees (95 % against 35 % held on the bench). The old fingertip analysis, θ + α on
+  the inner face, gave every lip 0.
   An encompassing grasp (basic or wide mode wrapped around a side or a rim) surrounds the section: the object
   cannot leave the closing plane without passing a finger or the palm, so its margin is 1.
 - **contact count**: the fraction of the closing fingers whose pad (FINGER_WIDTH_M wide along the TCP's y, at the
@@ -33,9 +39,18 @@ from planner.candidates import bowl_wall_slope_rad, top_part_size
 from planner.gripper_modes import MODES
 from robots.catalog import default_catalog
 from robots.gripper import FINGER_WIDTH_M, finger_boxes, pinch_closure_angle_rad
+from robots.physics.robotiq_hand import GRIP_FORCE_MAX_N
 
 DEFAULT_FRICTION = 0.5
 """μ for an object that is not in the catalog: the catalog's (conservative) rubber-on-steel value."""
+DEFAULT_MASS_KG = 1.71
+"""Mass for an object that is not in the catalog: the catalog's heaviest bowl (a lip margin errs low)."""
+GRAVITY_M_S2 = 9.81
+
+
+def _mass(obj) -> float:
+    catalog = default_catalog()
+    return catalog.get(obj.name).mass_kg if obj.from_catalog and obj.name in catalog else DEFAULT_MASS_KG
 
 
 def _friction(obj) -> float:
@@ -64,21 +79,26 @@ def width_across(strategy: str, obj) -> float:
 
 
 def friction_cone_margin(strategy: str, mode: str, obj, position: np.ndarray, rotation: np.ndarray) -> float:
-    """(atan μ − worst fingertip push angle from the inward normal) / atan μ in [0, 1]; 1 for a wrap."""
+    """(atan μ − worst fingertip push angle from the inward normal) / atan μ in [0, 1]; 1 for a wrap; a sloped bowl
+    lip: ``lip_support_margin``."""
     if MODES[mode].encompassing:
         return 1.0
-    mu = _friction(obj)
-    cone = math.atan(mu)
-    theta = pinch_closure_angle_rad(width_across(strategy, obj))
     alpha = bowl_wall_slope_rad(obj) if strategy == "bowl_lip" else 0.0
-    worst = theta
     if alpha:
-        # which side of the wall a finger is on: the TCP's z points along ±(outward radial) on a lip
-        outward = float(np.dot(rotation[:, 2], _radial_at(obj, position)))
-        for _, _, side in closing_fingers(mode):
-            outside = side * outward > 0  # this finger stands on the side z points to; outward there: outside
-            worst = max(worst, abs(theta - alpha) if outside else theta + alpha)
-    return float(np.clip((cone - worst) / cone, 0.0, 1.0))
+        return lip_support_margin(mode, obj, position, rotation, alpha)
+    cone = math.atan(_friction(obj))
+    theta = pinch_closure_angle_rad(width_across(strategy, obj))
+    return float(np.clip((cone - theta) / cone, 0.0, 1.0))
+
+
+def lip_support_margin(mode: str, obj, position: np.ndarray, rotation: np.ndarray, alpha: float) -> float:
+    """clip((n_out − n_in) · F · sin α / (m · g), 0, 1): what the normals of the fingers on the outer face (n_out)
+    and the inner face (n_in) of a wall leaning ``alpha`` lift, at full grip force F, against the weight."""
+    # which side of the wall a finger is on: the TCP's z points along ±(outward radial) on a lip
+    outward = float(np.dot(rotation[:, 2], _radial_at(obj, position)))
+    sides = [side * outward > 0 for _, _, side in closing_fingers(mode)]  # True: on the outer face
+    lift_n = (sum(sides) - (len(sides) - sum(sides))) * GRIP_FORCE_MAX_N * math.sin(alpha)
+    return float(np.clip(lift_n / (_mass(obj) * GRAVITY_M_S2), 0.0, 1.0))
 
 
 def _radial_at(obj, position: np.ndarray) -> np.ndarray:

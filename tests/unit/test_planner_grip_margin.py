@@ -2,6 +2,7 @@
 
 import math
 
+import msgspec
 import numpy as np
 import pytest
 
@@ -38,14 +39,19 @@ def test_a_wrap_has_the_full_margin_and_a_pinch_the_fingertip_cone_margin():
     assert _cone(tape, top) == pytest.approx((cone - theta) / cone)
 
 
-def test_a_sloped_bowl_lip_has_no_margin_the_inside_fingertip_is_pushed_up_the_wall():
+def test_a_sloped_bowl_lip_margin_is_the_lift_of_the_outer_face_normals_against_the_weight():
     bowl, lip = _first("large_bowl", "bowl_lip")
     alpha = C.bowl_wall_slope_rad(bowl)
-    theta = pinch_closure_angle_rad(bowl.wall_m)
-    assert theta + alpha > math.atan(0.5)  # 69° from the inward normal against a 27° friction cone
-    assert _cone(bowl, lip) == 0.0
-    straight = resolve_object(catalog_object("large_bowl", 0.45, 0.1))
-    assert C.bowl_wall_slope_rad(straight) == pytest.approx(math.atan2(0.04, 0.075))
+    assert alpha == pytest.approx(math.atan2(0.04, 0.075))
+    # B and C on the outer face, A on the inner: (2 − 1) · 60 N · sin α = 28 N against 1.71 kg · g = 16.8 N
+    assert 60.0 * math.sin(alpha) > 1.71 * 9.81
+    assert "rolled" not in lip.label and _cone(bowl, lip) == 1.0
+    rolled = next(c for c in C.generate_candidates(bowl) if c.strategy == "bowl_lip" and "rolled" in c.label)
+    assert _cone(bowl, rolled) == 0.0  # A alone outside: the normals push the bowl down
+    # a bowl of unknown shape is taken as straight-walled: the fingertip cone margin, θ against atan μ
+    unknown = msgspec.structs.replace(bowl, name="not_in_catalog", from_catalog=False)
+    theta = pinch_closure_angle_rad(unknown.wall_m)
+    assert _cone(unknown, lip) == pytest.approx(max((math.atan(0.5) - theta) / math.atan(0.5), 0.0))
 
 
 def test_contact_fraction_counts_the_fingers_that_land_on_the_object():
