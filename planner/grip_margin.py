@@ -43,14 +43,7 @@ from robots.physics.robotiq_hand import GRIP_FORCE_MAX_N
 
 DEFAULT_FRICTION = 0.5
 """μ for an object that is not in the catalog: the catalog's (conservative) rubber-on-steel value."""
-DEFAULT_MASS_KG = 1.71
-"""Mass for an object that is not in the catalog: the catalog's heaviest bowl (a lip margin errs low)."""
 GRAVITY_M_S2 = 9.81
-
-
-def _mass(obj) -> float:
-    catalog = default_catalog()
-    return catalog.get(obj.name).mass_kg if obj.from_catalog and obj.name in catalog else DEFAULT_MASS_KG
 
 
 def _friction(obj) -> float:
@@ -98,7 +91,8 @@ def lip_support_margin(mode: str, obj, position: np.ndarray, rotation: np.ndarra
     outward = float(np.dot(rotation[:, 2], _radial_at(obj, position)))
     sides = [side * outward > 0 for _, _, side in closing_fingers(mode)]  # True: on the outer face
     lift_n = (sum(sides) - (len(sides) - sum(sides))) * GRIP_FORCE_MAX_N * math.sin(alpha)
-    return float(np.clip(lift_n / (_mass(obj) * GRAVITY_M_S2), 0.0, 1.0))
+    # only a catalog bowl has a known slope (bowl_wall_slope_rad), so its catalog mass is known too
+    return float(np.clip(lift_n / (default_catalog().get(obj.name).mass_kg * GRAVITY_M_S2), 0.0, 1.0))
 
 
 def _radial_at(obj, position: np.ndarray) -> np.ndarray:
