@@ -167,6 +167,19 @@ def circle_centre_known_radius(xy, radius, cx, cy, iterations=5):
 
 
 @njit(cache=True)
+def row_totals(b):
+    """Σ_i b_ki per row of ``b`` (K, M), float64 sums in the order ``chi2_rows`` takes them."""
+    k, m = b.shape
+    out = np.zeros(k)
+    for j in range(k):
+        total = 0.0
+        for i in range(m):
+            total += b[j, i]
+        out[j] = total
+    return out
+
+
+@njit(cache=True)
 def chi2_rows(a, b):
     """χ²(a, b_k) = ½ Σ_i (a_i - b_ki)² / (a_i + b_ki) for each row of ``b`` (K, M) against ``a`` (M,)
     (0/0 taken as 0), float64 sums. A bin where a_i = 0 contributes b_ki, so with S_k = Σ_i b_ki
@@ -174,21 +187,24 @@ def chi2_rows(a, b):
         χ²(a, b_k) = ½ [Σ_{a_i > 0} (a_i - b_ki)² / (a_i + b_ki) + S_k - Σ_{a_i > 0} b_ki],
 
     a loop over a's occupied bins only (a partial view fills about half of a CPH's bins)."""
-    k, m = b.shape
     nz = np.flatnonzero(a > 0)
-    out = np.zeros(k)
-    for j in range(k):
-        total = 0.0
-        for i in range(m):
-            total += b[j, i]
-        s = 0.0
-        for i in nz:
-            t = a[i] + b[j, i]
-            d = a[i] - b[j, i]
-            s += d * d / t
-            total -= b[j, i]
-        out[j] = 0.5 * (s + total)
+    totals = row_totals(b)
+    out = np.zeros(b.shape[0])
+    for j in range(b.shape[0]):
+        out[j] = _chi2_occupied(a, nz, b[j], totals[j])
     return out
+
+
+@njit(cache=True, inline="always")
+def _chi2_occupied(a, nz, row, total):
+    """χ²(a, row) by ``chi2_rows``'s sum over a's occupied bins ``nz``, given ``total`` = Σ_i row_i."""
+    s = 0.0
+    for i in nz:
+        t = a[i] + row[i]
+        d = a[i] - row[i]
+        s += d * d / t
+        total -= row[i]
+    return 0.5 * (s + total)
 
 
 def warm_up() -> None:
@@ -455,19 +471,6 @@ def band_circles(xy, h, height, view_x, view_y, max_points):
 
 
 @njit(cache=True)
-def row_totals(b):
-    """Σ_i b_ki per row of ``b`` (K, M), float64 sums in the order ``chi2_rows`` takes them."""
-    k, m = b.shape
-    out = np.zeros(k)
-    for j in range(k):
-        total = 0.0
-        for i in range(m):
-            total += b[j, i]
-        out[j] = total
-    return out
-
-
-@njit(cache=True)
 def chi2_nearest(a, views, totals, starts, classes, k):
     """For each class c of ``classes``: the mean of the ``k`` smallest χ² distances (``chi2_rows``) from
     ``a`` (M,) to its views, rows starts[c]:starts[c + 1] of ``views`` (views grouped by class; ``totals``
@@ -486,14 +489,7 @@ def chi2_nearest(a, views, totals, starts, classes, k):
         small = np.full(kk, np.inf)
         rows = np.full(kk, -1, dtype=np.int64)
         for j in range(s0, s1):
-            total = totals[j]
-            s = 0.0
-            for i in nz:
-                t = a[i] + views[j, i]
-                d = a[i] - views[j, i]
-                s += d * d / t
-                total -= views[j, i]
-            dist = 0.5 * (s + total)
+            dist = _chi2_occupied(a, nz, views[j], totals[j])
             if dist < small[kk - 1]:  # insert into the sorted k smallest
                 m = kk - 1
                 while m > 0 and small[m - 1] > dist:
