@@ -27,6 +27,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="glovebox", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter
     )
+    parser.add_argument("--version", action=_VersionAction,
+                        help="the version, the install lock's identity and whether this environment equals it, and "
+                        "the versions of the engines results depend on (MuJoCo, ...)")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
     bench_parser = commands.add_parser("bench", help="benchmarks against peers and anchors (ik, planner, ...)")
     bench = bench_parser.add_subparsers(dest="bench", metavar="WHAT")
@@ -35,6 +38,19 @@ def build_parser() -> argparse.ArgumentParser:
         module = importlib.import_module(f"nodes.cli.commands.{info.name}")
         module.register(commands, bench)
     return parser
+
+
+class _VersionAction(argparse.Action):
+    """``--version``: computed only when asked (it reads every installed distribution's metadata)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings=option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from nodes.cli.install_lock import version_text
+
+        print(version_text())
+        parser.exit()
 
 
 def _missing(parser: argparse.ArgumentParser) -> int:
