@@ -72,4 +72,4 @@ fi
 # (the first time: under a minute; then a cache load of a few seconds)
 echo "setup: perception's compiled kernels"
 .venv/bin/python -c "from perception import fit_kernels, cloud_kernels; fit_kernels.warm_up(); cloud_kernels.warm_up()"
-echo "setup: ready (.venv/bin/glovebox; $(.venv/bin/glovebox --version | head -2 | tail -1))"
+echo "setup: ready (.venv/bin/glovebox; $(.venv/bin/glovebox --version | sed -n 2p))"
