@@ -115,7 +115,7 @@ def executor_results(ns: str) -> str:
 
 
 def pick_outcome(ns: str) -> str:
-    """PickOutcome, one per executed pick (issue 12)."""
+    """PickOutcome, one per executed pick."""
     return f"{ns}/pick/outcome"
 
 

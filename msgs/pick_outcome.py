@@ -1,4 +1,4 @@
-"""How a pick ended, as the executor publishes it after the lift and the hold (issue 12): did the object come up
+"""How a pick ended, as the executor publishes it after the lift and the hold: did the object come up
 with the hand and stay there, what the gripper reported, and what only a physics source can tell (contacts, how
 far the neighbours were pushed). Lengths in metres, forces in newtons, times in seconds, frame ``base_link``."""
 

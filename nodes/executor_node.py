@@ -16,7 +16,7 @@ result came within the trajectory's duration + ``result_margin_s``; the motion p
 robot's (``stopped`` …); ``not_held`` when the trajectory ran but the pick was judged not held. One request at a
 time: a second waits for the first.
 
-Grasp validation (issue 12, docs/execution.md): after the robot's result is a success, the executor holds ``hold_s``
+Grasp validation (docs/execution.md): after the robot's result is a success, the executor holds ``hold_s``
 seconds watching the gripper, then judges the pick (planner.motion.pick_judgement.judge_pick, the same rule as
 ``glovebox pick --local --physics``): the gripper reports the object detected, on the fingers and at the positions
 the stall pattern predicted for the planned object (``stall_check``, robots/physics/stall_pattern.py; sources that

@@ -25,7 +25,7 @@ through ``McapRecordWriter.add_channel`` / ``write_to_channel``. Channels (topic
 - ``<ns>/view/trajectories`` — ``foxglove.SceneUpdate``: each trajectory sent to the robot as the line its
   TCP follows (forward kinematics of every point), coloured per segment (transit grey, approach blue,
   close/lift/retreat green).
-- ``<ns>/view/outcomes`` — ``foxglove.Log``: each pick's outcome (``PickOutcome``, issue 12) as one line, INFO
+- ``<ns>/view/outcomes`` — ``foxglove.Log``: each pick's outcome (``PickOutcome``) as one line, INFO
   when held ("held small_can: lifted 100 mm, slipped 0.4 mm in 2 s"), WARNING with the reason when not; the
   Log panel lists them.
 

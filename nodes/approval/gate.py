@@ -3,7 +3,7 @@
 ``ApprovalGate.check(request) -> str``: "" lets the pick go on, anything else refuses it with that text as the
 detail of reason ``not_approved``. Gates are chosen by the executor's ``approval`` parameter through ``GATES``
 (name → factory taking the executor's ``Node``, so a gate may subscribe to approval messages): ``auto`` approves
-every plan (simulation demos, the default pipeline). The operator gate of issue 13 (approval messages from an
+every plan (simulation demos, the default pipeline). The operator gate (approval messages from an
 operator identity, fresh, the object still where it was planned) registers itself here as ``operator``; a gate
 may block in ``check`` while it waits for a person (the executor serves one request at a time).
 """

@@ -47,7 +47,7 @@ from nodes.runtime.session import free_tcp_endpoint, open_zenoh
 from nodes.runtime.supervisor import Supervisor
 
 TARGET_MS = 100.0
-"""Issue 13: a stop during the transit halts the arm within 100 ms of the message, on the joint states."""
+"""The target: a stop during the transit halts the arm within 100 ms of the message, on the joint states."""
 SWING_RAD = (1.2, 0.3, 0.0, -0.3, 0.0, 0.3, 0.0)
 """The far end of the transit, per joint from home (radians): a wide swing of the shoulder in free space."""
 

@@ -1,6 +1,6 @@
 """Open-set identification: a label only when the measured object agrees with the catalog entry in every
 dimension (perception/catalog_agreement.py). Synthetic surface samples stand in for clusters: the entry's
-own shape agrees, the things issue 10 saw labelled (a bottle as the broom, a 19 x 19 x 8 cm box as the
+own shape agrees, the things once seen labelled (a bottle as the broom, a 19 x 19 x 8 cm box as the
 scale, a bare pipe as the t-fitting) do not."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Every exception class perception defines derives from GloveboxError (issue 9: one error hierarchy), so a
+"""Every exception class perception defines derives from GloveboxError (one error hierarchy), so a
 caller catches bad input with one except clause and the nodes reply with the reason."""
 
 from __future__ import annotations

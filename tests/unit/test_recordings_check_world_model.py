@@ -1,5 +1,5 @@
 """`glovebox check` re-plans a label-only request with the obstacles the live planner had: an unknown
-cluster beside the target is a bounding-cylinder obstacle in both (one world model, issue 9 item 3)."""
+cluster beside the target is a bounding-cylinder obstacle in both (one world model)."""
 
 from __future__ import annotations
 
