@@ -5,7 +5,6 @@ Decoders are cached per type: msgspec decoders are cheap to use and relatively c
 
 from __future__ import annotations
 
-import functools
 import json
 from typing import Any, TypeVar
 
@@ -23,15 +22,21 @@ def encode(message: msgspec.Struct) -> bytes:
     return _encoder.encode(message)
 
 
-@functools.cache
-def _decoder(kind: type) -> msgspec.msgpack.Decoder:
-    return msgspec.msgpack.Decoder(kind)
+_decoders: dict[type[Any], msgspec.msgpack.Decoder[Any]] = {}
+
+
+def _decoder(kind: type[Any]) -> msgspec.msgpack.Decoder[Any]:
+    decoder = _decoders.get(kind)
+    if decoder is None:  # two threads may both build one: harmless, the last stays
+        decoder = _decoders[kind] = msgspec.msgpack.Decoder(kind)
+    return decoder
 
 
 def decode(payload: bytes | bytearray | memoryview, kind: type[T]) -> T:
     """Decode ``payload`` as ``kind``; raise DecodeError naming the schema and the problem."""
     try:
-        return _decoder(kind).decode(payload)
+        message: T = _decoder(kind).decode(payload)
+        return message
     except (msgspec.ValidationError, msgspec.DecodeError) as exc:
         raise DecodeError(f"payload is not a valid {kind.__name__}: {exc}") from exc
 
