@@ -1,60 +1,41 @@
 """A pipeline file: one TOML that declares every node, its parameters and the keys it talks on.
 
-Layout (see ``nodes/pipelines/default.toml``)::
-
-    [pipeline]
-    namespace = "glovebox"            # key prefix of every message
-    router = "tcp/127.0.0.1:7447"     # where the supervisor's router listens and nodes connect
-    lease_ms = 2000                   # Zenoh transport lease: a hung peer is dropped after this
-    status_period_s = 1.0             # how often each node publishes its NodeStatus
-    secure = ""                       # a certificate folder: mutual TLS + access policy (docs/security.md)
-    approval = "auto"                 # auto | operator (docs/operator.md); unset: operator when a real robot
-                                      # source is configured (see ``approval_policy``), else auto
-
-    [nodes.planner]
-    module = "nodes.planner_node"     # run as `python -m <module>`
-    required = true                   # the pipeline stops when it dies for good
-    restart = "on-failure"            # never | on-failure | always
-    max_restarts = 3
-    backoff_s = 0.5                   # first restart delay; doubles each time, capped at 8 s
-    after = ["ik"]                    # start once these nodes are alive
-    enabled = true                    # false: declared but not started (the recorder without --record)
-    source = false                    # true: takes `--frames N` as param frames=N and ends by itself
-    startup_timeout_s = 60.0          # how long to wait for its liveliness token
-    stop_timeout_s = 2.0              # SIGINT, wait this long, SIGTERM, wait 1 s, SIGKILL
-    inputs = { objects = "perception/objects" }   # port -> key relative to the namespace
-    outputs = { plans = "planner/plans" }
-    serves = { grasp = "planner/grasp" }
-    calls = { ik = "ik/check" }
-    [nodes.planner.params]
-    ik_timeout_s = 2.0
-
-Node code names its ports; only this file maps them to keys (a port the file does not map is a
-``nodes.runtime.config.PortError`` when the node asks for it), so a node never hard-codes who it talks
-to. ``params`` may hold only the keys the module's ``PARAMS`` struct declares (``nodes.runtime.params``).
-Order of ``[nodes.*]`` tables is the start order; the supervisor stops
-nodes in reverse order (sources first, the recorder last).
+The ``[pipeline]`` table is ``PipelineTable``, each ``[nodes.<name>]`` table a ``NodeTable`` (their fields
+document the keys; the layout is in docs/pipeline.md and ``nodes/pipelines/default.toml``). The file is
+decoded strictly (``msgs.toml_file``): an unknown key, a value of the wrong type ("2000" for an integer,
+"false" for a bool) or one outside its choices is a ``PipelineError`` naming the file, the table and the key.
+Node code names its ports; only this file maps them to keys (``nodes.runtime.config.PortError`` for a port
+it does not map). ``params`` may hold only the keys the module's ``PARAMS`` declares
+(``nodes.runtime.params``, checked at launch). Order of ``[nodes.*]`` tables is the start order; the
+supervisor stops nodes in reverse order (sources first, the recorder last).
 """
 
 from __future__ import annotations
 
-import tomllib
-from dataclasses import dataclass, field
+import typing
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
+
+import msgspec
 
 from msgs.errors import GloveboxError
 from msgs.keys import DEFAULT_NAMESPACE
 from msgs.operator import APPROVAL_POLICIES
+from msgs.toml_file import convert_toml_data, decode_toml_file
 
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
-RESTART_POLICIES = ("never", "on-failure", "always")
+RestartPolicy = Literal["never", "on-failure", "always"]
+RESTART_POLICIES: tuple[str, ...] = typing.get_args(RestartPolicy)
+ApprovalPolicy = Literal[APPROVAL_POLICIES]  # the one list of policies is msgs.operator's
 _PORT_KINDS = ("inputs", "outputs", "serves", "calls")
 ROBOT_STATES_KEY = "robot/joint_states"
 """A node whose outputs map a port to this key is a robot source (docs/robots.md)."""
 SIMULATED_ROBOT_MODULES = ("nodes.robot_node",)
 """The package's simulated robot node(s); with a ``source`` param, only ``SIMULATED_ROBOT_SOURCES`` are simulated."""
 SIMULATED_ROBOT_SOURCES = ("", "simulated", "kinematic", "mujoco", "physics")
+
+_Positive = Annotated[float, msgspec.Meta(gt=0)]
+_NonNegative = Annotated[float, msgspec.Meta(ge=0)]
 
 
 class PipelineError(GloveboxError):
@@ -66,42 +47,71 @@ def default_pipeline_path() -> Path:
     return Path(__file__).resolve().parents[1] / "pipelines" / "default.toml"
 
 
-@dataclass
-class NodeSpec:
-    """One ``[nodes.<name>]`` table."""
+class NodeTable(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
+    """One ``[nodes.<name>]`` table as the file holds it."""
+
+    module: str
+    """Run as ``python -m <module>``."""
+    required: bool = True
+    """The pipeline stops when this node dies for good."""
+    restart: RestartPolicy = "on-failure"
+    max_restarts: Annotated[int, msgspec.Meta(ge=0)] = 3
+    backoff_s: _NonNegative = 0.5
+    """First restart delay (seconds); doubles each time, capped at 8 s."""
+    after: list[str] = []
+    """Start once these nodes are alive."""
+    enabled: bool = True
+    """False: declared but not started (the recorder without ``--record``)."""
+    source: bool = False
+    """True: takes ``--frames N`` as param ``frames=N`` and ends by itself."""
+    startup_timeout_s: _Positive = 60.0
+    """How long (seconds) to wait for its liveliness token."""
+    stop_timeout_s: _Positive = 2.0
+    """Seconds between SIGINT and SIGTERM when stopping (then 1 s to SIGKILL)."""
+    inputs: dict[str, str] = {}
+    """Port -> key relative to the namespace; likewise ``outputs``, ``serves`` and ``calls``."""
+    outputs: dict[str, str] = {}
+    serves: dict[str, str] = {}
+    calls: dict[str, str] = {}
+    params: dict[str, Any] = {}
+    """The node's parameters, checked against its module's ``PARAMS`` struct."""
+
+
+class NodeSpec(NodeTable, kw_only=True):
+    """One node of a loaded pipeline: its table and its ``name``."""
 
     name: str
-    module: str
-    required: bool = True
-    restart: str = "on-failure"
-    max_restarts: int = 3
-    backoff_s: float = 0.5
-    after: list[str] = field(default_factory=list)
-    enabled: bool = True
-    source: bool = False
-    startup_timeout_s: float = 60.0
-    stop_timeout_s: float = 2.0
-    inputs: dict[str, str] = field(default_factory=dict)
-    outputs: dict[str, str] = field(default_factory=dict)
-    serves: dict[str, str] = field(default_factory=dict)
-    calls: dict[str, str] = field(default_factory=dict)
-    params: dict[str, Any] = field(default_factory=dict)
 
 
-@dataclass
-class PipelineSpec:
-    """A whole pipeline file."""
+class PipelineTable(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
+    """The ``[pipeline]`` table."""
 
-    path: Path | None
     namespace: str = DEFAULT_NAMESPACE
+    """Key prefix of every message: one key chunk."""
     router: str = DEFAULT_ROUTER
-    lease_ms: int = 2000
-    status_period_s: float = 1.0
+    """Where the supervisor's router listens and nodes connect."""
+    lease_ms: Annotated[int, msgspec.Meta(gt=0)] = 2000
+    """Zenoh transport lease (milliseconds): a hung peer is dropped after this."""
+    status_period_s: _Positive = 1.0
+    """How often (seconds) each node publishes its NodeStatus."""
     secure: str = ""
     """Certificate folder (``glovebox certs init``) for secure mode, relative to the file; "" = plain."""
-    approval: str | None = None
-    """The file's ``approval`` (auto | operator), None when it does not say; ``approval_policy`` decides then."""
-    nodes: dict[str, NodeSpec] = field(default_factory=dict)
+    approval: ApprovalPolicy | None = None
+    """auto | operator (docs/operator.md); None when the file does not say: ``approval_policy`` decides."""
+
+
+class PipelineFile(msgspec.Struct, forbid_unknown_fields=True):
+    """A whole pipeline file as it is written."""
+
+    pipeline: PipelineTable = msgspec.field(default_factory=PipelineTable)
+    nodes: dict[str, NodeTable] = {}
+
+
+class PipelineSpec(PipelineTable, kw_only=True):
+    """A loaded pipeline: the ``[pipeline]`` table, the file it came from and its nodes in file order."""
+
+    path: Path | None = None
+    nodes: dict[str, NodeSpec] = {}
 
     def node(self, name: str) -> NodeSpec:
         try:
@@ -114,53 +124,39 @@ class PipelineSpec:
 def load_pipeline(path: str | Path | None = None) -> PipelineSpec:
     """Read and validate a pipeline file (the packaged default when ``path`` is None)."""
     file = Path(path) if path is not None else default_pipeline_path()
-    try:
-        data = tomllib.loads(file.read_text())
-    except FileNotFoundError:
-        raise PipelineError(f"pipeline file {file} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise PipelineError(f"pipeline file {file} is not valid TOML: {exc}") from None
-    return parse_pipeline(data, file)
+    decoded = decode_toml_file(file, PipelineFile, what="pipeline file", error=PipelineError)
+    return _checked(decoded, file)
 
 
 def parse_pipeline(data: dict[str, Any], path: Path | None = None) -> PipelineSpec:
-    head = data.get("pipeline", {})
-    unknown = set(data) - {"pipeline", "nodes"}
-    if unknown:
-        raise PipelineError(f"{path}: unknown top-level tables {sorted(unknown)}")
-    spec = PipelineSpec(
-        path=path,
-        namespace=str(head.get("namespace", DEFAULT_NAMESPACE)),
-        router=str(head.get("router", DEFAULT_ROUTER)),
-        lease_ms=int(head.get("lease_ms", 2000)),
-        status_period_s=float(head.get("status_period_s", 1.0)),
-        secure=str(head.get("secure", "")),
-        approval=head.get("approval"),
-    )
-    if spec.approval is not None and spec.approval not in APPROVAL_POLICIES:
-        raise PipelineError(f"{path}: [pipeline] approval {spec.approval!r} is not one of {APPROVAL_POLICIES}")
-    if not spec.namespace or "/" in spec.namespace or any(c in spec.namespace for c in "*$?#"):
-        raise PipelineError(f"{path}: namespace {spec.namespace!r} must be one non-empty key chunk")
-    for name, table in data.get("nodes", {}).items():
-        if not isinstance(table, dict) or "module" not in table:
-            raise PipelineError(f"{path}: [nodes.{name}] needs a `module` (e.g. nodes.camera_node)")
-        known = {f for f in NodeSpec.__dataclass_fields__ if f != "name"}
-        extra = set(table) - known
-        if extra:
-            raise PipelineError(f"{path}: [nodes.{name}] has unknown fields {sorted(extra)}; known: {sorted(known)}")
-        node = NodeSpec(name=name, **table)
-        if node.restart not in RESTART_POLICIES:
-            raise PipelineError(f"{path}: [nodes.{name}] restart {node.restart!r} is not one of {RESTART_POLICIES}")
+    """A pipeline from an already parsed TOML document (``path``: where it came from, for messages and
+    relative paths)."""
+    where = f"pipeline file {path}" if path is not None else "pipeline"
+    return _checked(convert_toml_data(data, PipelineFile, where=where, error=PipelineError), path)
+
+
+def _checked(decoded: PipelineFile, path: Path | None) -> PipelineSpec:
+    """The spec of a decoded file, after the checks that span keys: namespace, port keys, ``after``."""
+    where = f"pipeline file {path}" if path is not None else "pipeline"
+    head = decoded.pipeline
+    ns = head.namespace
+    if not ns or any(c in ns for c in "/*$?#"):
+        raise PipelineError(f"{where}: [pipeline] namespace {ns!r} must be one non-empty key chunk "
+                            "(no '/', '*', '$', '?', '#')")
+    nodes: dict[str, NodeSpec] = {}
+    for name, table in decoded.nodes.items():
         for kind in _PORT_KINDS:
-            ports = getattr(node, kind)
-            if not isinstance(ports, dict) or not all(isinstance(v, str) for v in ports.values()):
-                raise PipelineError(f"{path}: [nodes.{name}] {kind} must map port names to keys")
-        spec.nodes[name] = node
-    for node in spec.nodes.values():
-        missing = [a for a in node.after if a not in spec.nodes]
+            empty = [port for port, key in getattr(table, kind).items() if not key]
+            if empty:
+                raise PipelineError(f"{where}: [nodes.{name}] {kind}: port {empty[0]!r} maps to an empty key")
+        nodes[name] = NodeSpec(name=name, **msgspec.structs.asdict(table))
+    for node in nodes.values():
+        missing = [a for a in node.after if a not in nodes]
         if missing:
-            raise PipelineError(f"{path}: [nodes.{node.name}] starts after unknown nodes {missing}")
-    return spec
+            raise PipelineError(f"{where}: [nodes.{node.name}] after: starts after unknown nodes {missing} "
+                                f"(nodes: {', '.join(nodes)})")
+    fields = msgspec.structs.asdict(head)
+    return PipelineSpec(path=path, nodes=nodes, **fields)
 
 
 def real_robot_nodes(spec: PipelineSpec) -> list[str]:
