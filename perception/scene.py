@@ -30,6 +30,7 @@ import numpy as np
 from msgs.camera import CameraIntrinsics
 from msgs.errors import GloveboxError
 from msgs.geometry import Pose
+from msgs.toml_file import decode_toml_file
 from robots.catalog import Catalog, default_catalog
 from robots.geometry import look_at_rotation, quaternion_from_rotation
 
@@ -63,12 +64,10 @@ class Scene(msgspec.Struct, forbid_unknown_fields=True, frozen=True):
 
     @classmethod
     def load(cls, path: Path | str, catalog: Catalog | None = None) -> Scene:
-        """Read and validate a scene file; raises GloveboxError with the reason on bad input."""
+        """Read a scene file strictly (``msgs.toml_file``: an unknown or mistyped key is refused naming its
+        table and key) and validate it; raises GloveboxError with the reason on bad input."""
         path = Path(path)
-        try:
-            scene = msgspec.toml.decode(path.read_bytes(), type=cls)
-        except (OSError, msgspec.DecodeError, msgspec.ValidationError) as exc:
-            raise GloveboxError(f"scene {path}: {exc}") from exc
+        scene = decode_toml_file(path, cls, what="scene")
         scene.validate(catalog, where=f"scene {path}")
         return scene
 

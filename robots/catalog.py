@@ -10,6 +10,7 @@ from pathlib import Path
 import msgspec
 
 from msgs.errors import GloveboxError
+from msgs.toml_file import decode_toml_file
 
 CATALOG_PATH = Path(__file__).with_name("objects.toml")
 
@@ -94,10 +95,9 @@ class Catalog:
 
     @classmethod
     def load(cls, path: Path | str = CATALOG_PATH) -> Catalog:
-        try:
-            data = msgspec.toml.decode(Path(path).read_bytes(), type=_CatalogFile)
-        except (OSError, msgspec.DecodeError) as exc:  # DecodeError: bad TOML, and (its subclass) bad fields
-            raise GloveboxError(f"catalog {path}: {exc}") from exc
+        """Read ``path`` strictly (``msgs.toml_file``: unknown keys and mistyped values are refused naming the
+        ``[[objects]]`` entry and the key) and validate every entry."""
+        data = decode_toml_file(path, _CatalogFile, what="catalog")
         return cls(data.objects)
 
     @property

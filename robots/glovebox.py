@@ -10,6 +10,7 @@ import msgspec
 import numpy as np
 
 from msgs.errors import GloveboxError
+from msgs.toml_file import decode_toml_file
 
 GLOVEBOX_PATH = Path(__file__).with_name("glovebox.toml")
 
@@ -54,10 +55,7 @@ class GloveboxConfig(msgspec.Struct, forbid_unknown_fields=True, frozen=True):
     @classmethod
     def load(cls, path: Path | str | None = None) -> GloveboxConfig:
         path = Path(path) if path else GLOVEBOX_PATH
-        try:
-            cfg = msgspec.toml.decode(path.read_bytes(), type=cls)
-        except (OSError, msgspec.DecodeError) as exc:  # DecodeError: bad TOML, and (its subclass) bad fields
-            raise GloveboxError(f"glovebox config {path}: {exc}") from exc
+        cfg = decode_toml_file(path, cls, what="glovebox config")
         numbers = [cfg.floor_z, *cfg.interior_min, *cfg.interior_max, cfg.wall_thickness, cfg.clearance_m]
         for o in (cfg.gloveport, cfg.window):
             numbers += [*o.center_yz, o.half_width, *o.half_size_yz]

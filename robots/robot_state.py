@@ -11,6 +11,7 @@ from pathlib import Path
 import msgspec
 
 from msgs.errors import GloveboxError
+from msgs.toml_file import decode_toml_file
 from robots.gripper import GRIPPER_MODES
 from robots.robot_model import ARM_JOINTS, N_JOINTS, joint_limits
 
@@ -65,10 +66,7 @@ def load_home(path: Path | str | None = None) -> RobotState:
     """The home configuration (``robots/home.toml`` unless ``path``), gripper open, nothing held; raises
     GloveboxError for an unreadable file, joint names that are not the URDF's arm joints, or a bad state."""
     path = Path(path) if path else HOME_PATH
-    try:
-        home = msgspec.toml.decode(path.read_bytes(), type=_HomeFile)
-    except (OSError, msgspec.DecodeError) as exc:
-        raise GloveboxError(f"home configuration {path}: {exc}") from exc
+    home = decode_toml_file(path, _HomeFile, what="home configuration")
     if tuple(home.joint_names) != ARM_JOINTS:
         raise GloveboxError(f"home configuration {path}: joint_names {home.joint_names}, expected {list(ARM_JOINTS)}")
     try:

@@ -43,12 +43,12 @@ from __future__ import annotations
 
 import json
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from msgs import keys
 from msgs.errors import GloveboxError
+from nodes.runtime.pipeline_file import PipelineError, load_pipeline
 from nodes.security.certs import OPERATOR_IDENTITY, check_identity
 
 PORT_KINDS = ("inputs", "outputs", "serves", "calls")
@@ -88,27 +88,16 @@ class PortGraph:
 
 
 def read_port_graph(pipeline_path: str | Path) -> PortGraph:
-    """Namespace and ports of a pipeline TOML, read directly (independent of the pipeline loader)."""
-    path = Path(pipeline_path)
+    """Namespace and ports of a pipeline file, read by the pipeline loader (``load_pipeline``: the same
+    strict decoding as ``glovebox launch``); AclError with the loader's reason for a bad file."""
     try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise AclError(f"pipeline file {path} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise AclError(f"pipeline file {path} is not valid TOML: {exc}") from None
-    ns = str(data.get("pipeline", {}).get("namespace", "glovebox"))
-    if not ns or any(c in ns for c in "/*$?#"):
-        raise AclError(f"{path}: namespace {ns!r} must be one non-empty key chunk")
-    graph = PortGraph(namespace=ns)
-    for name, table in data.get("nodes", {}).items():
+        spec = load_pipeline(pipeline_path)
+    except PipelineError as exc:
+        raise AclError(str(exc)) from None
+    graph = PortGraph(namespace=spec.namespace)
+    for name, node in spec.nodes.items():
         check_identity(name)
-        ports: dict[str, dict[str, str]] = {}
-        for kind in PORT_KINDS:
-            mapping = table.get(kind, {}) if isinstance(table, dict) else {}
-            if not isinstance(mapping, dict) or not all(isinstance(v, str) and v for v in mapping.values()):
-                raise AclError(f"{path}: [nodes.{name}] {kind} must map port names to non-empty keys")
-            ports[kind] = dict(mapping)
-        graph.nodes[name] = ports
+        graph.nodes[name] = {kind: dict(getattr(node, kind)) for kind in PORT_KINDS}
     return graph
 
 

@@ -23,7 +23,6 @@ import datetime
 import ipaddress
 import os
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,6 +32,7 @@ from cryptography.hazmat.primitives.asymmetric import ec, ed25519
 from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
 from msgs.errors import GloveboxError
+from nodes.runtime.pipeline_file import PipelineError, load_pipeline
 from recordings import hash_chain
 
 KEY_TYPES = ("ecdsa-p256", "ed25519")
@@ -96,16 +96,12 @@ def check_identity(name: str) -> str:
 def pipeline_identities(pipeline_path: str | Path) -> list[str]:
     """Every identity a pipeline file needs: its node names (file order), ``operator`` and ``router``.
 
-    Reads the TOML directly (only the ``[nodes.*]`` table names), so it does not depend on the
-    pipeline loader."""
-    path = Path(pipeline_path)
+    The file is read by the pipeline loader (``load_pipeline``), so a file ``glovebox launch`` would refuse
+    is refused here too (CertificateError with the loader's reason)."""
     try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise CertificateError(f"pipeline file {path} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise CertificateError(f"pipeline file {path} is not valid TOML: {exc}") from None
-    names = list(data.get("nodes", {}))
+        names = list(load_pipeline(pipeline_path).nodes)
+    except PipelineError as exc:
+        raise CertificateError(str(exc)) from None
     for extra in (OPERATOR_IDENTITY, ROUTER_IDENTITY):
         if extra not in names:
             names.append(extra)

@@ -13,12 +13,14 @@ from __future__ import annotations
 
 import json
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import msgspec
+
 from msgs.camera import CameraIntrinsics
+from msgs.toml_file import decode_toml_file
 from perception.camera_sources.errors import CameraFileError
 
 _OURS = ("width", "height", "fx", "fy", "cx", "cy")
@@ -57,21 +59,36 @@ def intrinsics_from_mapping(data: dict[str, Any], where: str) -> tuple[CameraInt
     return CameraIntrinsics(width=width, height=height, fx=fx, fy=fy, cx=cx, cy=cy), scale
 
 
+class _IntrinsicsToml(msgspec.Struct, forbid_unknown_fields=True, kw_only=True):
+    """Our TOML layout, decoded strictly: pixels, and metres per depth unit."""
+
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    depth_scale_m: float | None = None
+
+
 def load_intrinsics_file(path: str | Path) -> IntrinsicsFile:
-    """Read an intrinsics file (``.toml`` or ``.json``)."""
+    """Read an intrinsics file (``.toml``: our layout, decoded strictly by ``msgs.toml_file``, so an unknown
+    or mistyped key is refused naming it; ``.json``: ours or open3d's)."""
     path = Path(path)
+    where = f"intrinsics file {path}"
     if not path.is_file():
-        raise CameraFileError(f"intrinsics file {path} does not exist")
-    try:
-        if path.suffix.lower() == ".toml":
-            data = tomllib.loads(path.read_text())
-        elif path.suffix.lower() == ".json":
+        raise CameraFileError(f"{where} does not exist")
+    if path.suffix.lower() == ".toml":
+        table = decode_toml_file(path, _IntrinsicsToml, what="intrinsics file", error=CameraFileError)
+        data: Any = msgspec.structs.asdict(table)
+    elif path.suffix.lower() == ".json":
+        try:
             data = json.loads(path.read_text())
-        else:
-            raise CameraFileError(f"intrinsics file {path}: use a .toml or .json file")
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
-        raise CameraFileError(f"intrinsics file {path}: cannot parse ({exc})") from None
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise CameraFileError(f"{where}: cannot parse ({exc})") from None
+    else:
+        raise CameraFileError(f"{where}: use a .toml or .json file")
     if not isinstance(data, dict):
-        raise CameraFileError(f"intrinsics file {path}: expected a table of width, height, fx, fy, cx, cy")
-    intrinsics, scale = intrinsics_from_mapping(data, f"intrinsics file {path}")
+        raise CameraFileError(f"{where}: expected a table of width, height, fx, fy, cx, cy")
+    intrinsics, scale = intrinsics_from_mapping(data, where)
     return IntrinsicsFile(intrinsics=intrinsics, depth_scale_m=scale, path=path)

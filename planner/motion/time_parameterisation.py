@@ -28,6 +28,7 @@ import toppra.algorithm
 import toppra.constraint
 
 from msgs.errors import GloveboxError
+from msgs.toml_file import decode_toml_file
 from robots.robot_model import N_JOINTS, fk_frame, load_model
 
 LIMITS_PATH = Path(__file__).with_name("motion_limits.toml")
@@ -66,10 +67,7 @@ def load_limits(path: Path | str | None = None) -> MotionLimits:
     """The motion limits (``motion_limits.toml`` beside this module unless ``path``); raises GloveboxError for a
     bad file."""
     path = Path(path) if path else LIMITS_PATH
-    try:
-        f = msgspec.toml.decode(path.read_bytes(), type=_LimitsFile)
-    except (OSError, msgspec.DecodeError) as exc:
-        raise GloveboxError(f"motion limits {path}: {exc}") from exc
+    f = decode_toml_file(path, _LimitsFile, what="motion limits")
     numbers = [f.velocity_scale, *f.acceleration_rad_s2, f.cartesian_speed_m_s, f.gripper_close_s,
                f.sample_period_s, f.safety_factor]
     if len(f.acceleration_rad_s2) != N_JOINTS or not all(math.isfinite(v) and v > 0 for v in numbers):

@@ -88,19 +88,90 @@ def test_supervisor_passes_every_parameter_type_to_the_node_unchanged(value):
 @pytest.mark.parametrize(
     "text, message",
     [
-        ("[nodes.a]\nrequired = true\n", "needs a `module`"),
-        ('[nodes.a]\nmodule = "m"\nrestart = "sometimes"\n', "restart"),
-        ('[nodes.a]\nmodule = "m"\nafter = ["b"]\n', "unknown nodes"),
-        ('[nodes.a]\nmodule = "m"\ncolour = 3\n', "unknown fields"),
-        ('[pipeline]\nnamespace = "a/b"\n', "namespace"),
+        ("[nodes.a]\nrequired = true\n", "[nodes.a] needs the key 'module'"),
+        ('[nodes.a]\nmodule = "m"\nrestart = "sometimes"\n',
+         "[nodes.a] restart 'sometimes' is not one of 'never', 'on-failure', 'always'"),
+        ('[nodes.a]\nmodule = "m"\nrestart = "on-falure"\n', "; did you mean 'on-failure'?"),
+        ('[nodes.a]\nmodule = "m"\nafter = ["b"]\n', "[nodes.a] after: starts after unknown nodes ['b']"),
+        ('[nodes.a]\nmodule = "m"\ncolour = 3\n', "[nodes.a] has no key 'colour' (known: module, required,"),
+        ('[nodes.a]\nmodule = "m"\ninputs = { depth = 3 }\n', "[nodes.a] inputs.depth: expected a string, got int 3"),
+        ('[nodes.a]\nmodule = "m"\noutputs = { depth = "" }\n', "[nodes.a] outputs: port 'depth' maps to an empty key"),
+        ('[nodes.a]\nmodule = "m"\nmax_restarts = -1\n', "max_restarts: expected an integer >= 0, got int -1"),
+        ('[nodes.a]\nmodule = "m"\nbackoff_s = nan\n', "[nodes.a] backoff_s: expected a number >= 0.0, got float nan"),
+        ('[pipeline]\nnamespace = "a/b"\n', "[pipeline] namespace 'a/b' must be one non-empty key chunk"),
+        ('[pipeline]\nlease_ms = 0\n', "[pipeline] lease_ms: expected an integer >= 1, got int 0"),
+        ('[pipeline]\nlease_ms = 2000.0\n', "[pipeline] lease_ms: expected an integer, got float 2000.0"),
+        ('[pipline]\nnamespace = "a"\n', "the top level has no key 'pipline' (known: pipeline, nodes); did you mean "
+                                          "'pipeline'?"),
+        ("nodes = 3\n", "nodes: expected a table, got int 3"),
         ("[nodes.a\n", "not valid TOML"),
     ],
 )
-def test_bad_pipeline_files_are_refused_with_the_reason(tmp_path, text, message):
+def test_bad_pipeline_files_are_refused_with_the_table_and_key(tmp_path, text, message):
     path = tmp_path / "p.toml"
     path.write_text(text)
-    with pytest.raises(PipelineError, match=message):
+    with pytest.raises(PipelineError) as refused:
         load_pipeline(path)
+    assert str(refused.value).startswith(f"pipeline file {path}: ")
+    assert message in str(refused.value)
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        # each of these was silently taken before the file was typed, and each switches safety off
+        ('[pipeline]\naproval = "operator"\n',
+         "[pipeline] has no key 'aproval' (known: namespace, router, lease_ms, status_period_s, secure, approval); "
+         "did you mean 'approval'?"),
+        ('[pipeline]\nsecur = "certs"\n', "[pipeline] has no key 'secur' (known: namespace, router, lease_ms, "
+                                          "status_period_s, secure, approval); did you mean 'secure'?"),
+        ('[nodes.camera]\nmodule = "nodes.camera_node"\nenabled = "false"\n',
+         '[nodes.camera] enabled: expected a bool, got str "false"'),
+        ('[pipeline]\nlease_ms = "2000"\n', '[pipeline] lease_ms: expected an integer, got str "2000"'),
+        ('[nodes.camera]\nmodule = "nodes.camera_node"\nrequierd = false\n',
+         "[nodes.camera] has no key 'requierd' (known: module, required, restart, max_restarts, backoff_s, after, "
+         "enabled, source, startup_timeout_s, stop_timeout_s, inputs, outputs, serves, calls, params); did you mean "
+         "'required'?"),
+    ],
+)
+def test_typos_that_would_switch_safety_off_are_refused_naming_the_key(tmp_path, text, message):
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    with pytest.raises(PipelineError) as refused:
+        load_pipeline(path)
+    assert str(refused.value) == f"pipeline file {path}: {message}"
+
+
+def test_the_same_typo_is_refused_from_a_parsed_table_and_by_acl_and_certs(tmp_path):
+    from nodes.runtime.pipeline_file import parse_pipeline
+    from nodes.security.acl import AclError, read_port_graph
+    from nodes.security.certs import CertificateError, pipeline_identities
+
+    with pytest.raises(PipelineError, match=r"^pipeline: \[nodes.a\] enabled: expected a bool, got str \"no\"$"):
+        parse_pipeline({"nodes": {"a": {"module": "m", "enabled": "no"}}})
+    path = tmp_path / "p.toml"
+    path.write_text('[pipeline]\nsecur = "certs"\n[nodes.a]\nmodule = "m"\n')
+    with pytest.raises(AclError, match="has no key 'secur'"):
+        read_port_graph(path)
+    with pytest.raises(CertificateError, match="has no key 'secur'"):
+        pipeline_identities(path)
+
+
+def test_typed_values_keep_their_types_and_defaults(tmp_path):
+    path = tmp_path / "p.toml"
+    path.write_text('[pipeline]\nnamespace = "lab"\napproval = "operator"\nlease_ms = 500\nstatus_period_s = 2\n'
+                    '[nodes.b]\nmodule = "m"\n[nodes.a]\nmodule = "m"\nafter = ["b"]\nenabled = false\n'
+                    'restart = "never"\ninputs = { depth = "camera/depth" }\n[nodes.a.params]\nrate_hz = 5\n')
+    spec = load_pipeline(path)
+    assert (spec.namespace, spec.approval, spec.lease_ms, spec.status_period_s) == ("lab", "operator", 500, 2.0)
+    assert spec.path == path and spec.router == "tcp/127.0.0.1:7447" and spec.secure == ""
+    assert list(spec.nodes) == ["b", "a"]  # file order is start order
+    a = spec.node("a")
+    assert (a.name, a.module, a.enabled, a.restart, a.after) == ("a", "m", False, "never", ["b"])
+    assert a.inputs == {"depth": "camera/depth"} and a.params == {"rate_hz": 5} and a.outputs == {}
+    assert spec.node("b").enabled and spec.node("b").restart == "on-failure"
+    with pytest.raises(PipelineError, match="has no node 'c'"):
+        spec.node("c")
 
 
 def test_missing_pipeline_file_is_a_clear_error(tmp_path):
