@@ -115,3 +115,32 @@ def test_glovebox_has_no_front_wall():
     xs = [np.asarray(m.vertices)[:, 0].min() for m in meshes]
     assert min(xs) > -0.13 - 0.021  # nothing in front of the interior's front face (x = -0.12)
     assert len(meshes) == 5
+
+
+@pytest.mark.parametrize("text, message", [
+    ('[[objects]]\nname = "small_can"\nposition = [0.4, 0.0]\nyaw_dg = 30.0\n',
+     "[[objects]] #1 (name = \"small_can\") has no key 'yaw_dg' (known: name, position, yaw_deg); "
+     "did you mean 'yaw_deg'?"),
+    ("[camera]\npositon = [0.0, 0.0, 1.0]\n",
+     "[camera] has no key 'positon' (known: position, look_at, up, intrinsics); did you mean 'position'?"),
+    ("[camera.intrinsics]\nfxx = 500.0\n",
+     "[camera.intrinsics] has no key 'fxx' (known: width, height, fx, fy, cx, cy); did you mean 'fx'?"),
+    ('[[objects]]\nname = "small_can"\nposition = [0.4, 0.0]\n[[objects]]\nname = "broom"\nposition = [0.5, "0.1"]\n',
+     '[[objects]] #2 (name = "broom") position[1]: expected a number, got str "0.1"'),
+    ('[[object]]\nname = "small_can"\n', "the top level has no key 'object' (known: camera, objects); "
+                                         "did you mean 'objects'?"),
+])
+def test_a_scene_typo_is_refused_naming_the_table_and_the_key(tmp_path, text, message):
+    path = tmp_path / "typo.toml"
+    path.write_text(text)
+    with pytest.raises(GloveboxError) as refused:
+        Scene.load(path)
+    assert str(refused.value) == f"scene {path}: {message}"
+
+
+@pytest.mark.parametrize("path", sorted(default_scene_path().parent.glob("*.toml")), ids=lambda p: p.name)
+def test_every_shipped_scene_and_distractor_file_loads(path):
+    from robots.catalog import Catalog
+
+    loaded = Catalog.load(path) if "distractors" in path.name else Scene.load(path)
+    assert len(loaded.objects if isinstance(loaded, Scene) else loaded.names) > 0

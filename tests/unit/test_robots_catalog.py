@@ -101,3 +101,32 @@ def test_glovebox_config_with_nan_bad_toml_or_no_file_is_refused(tmp_path):
             GloveboxConfig.load(bad)
     with pytest.raises(GloveboxError, match="glovebox config"):
         GloveboxConfig.load(tmp_path / "missing.toml")
+
+
+@pytest.mark.parametrize(("old", "new", "message"), [
+    ("mass_kg = 0.19", "mas_kg = 0.19",
+     "[[objects]] #1 (name = \"small_can\") has no key 'mas_kg' (known: name, category, primitive, height, "
+     "grasp_offset, symmetric, parts, mass_kg, friction, radius, size); did you mean 'mass_kg'?"),
+    ('{ shape = "cylinder", radius = 0.03, height = 0.10 }', '{ shape = "cylinder", radius = 0.03, hieght = 0.10 }',
+     "[[objects.parts]] #1 of [[objects]] #1 (name = \"small_can\") has no key 'hieght' (known: shape, radius, "
+     "inner_radius, base_radius, height, thickness, length, z0, size, center); did you mean 'height'?"),
+    ("symmetric = true", 'symmetric = "true"',
+     '[[objects]] #1 (name = "small_can") symmetric: expected a bool, got str "true"'),
+    ("mass_kg = 0.19", 'mass_kg = "0.19"',
+     '[[objects]] #1 (name = "small_can") mass_kg: expected a number, got str "0.19"'),
+])
+def test_a_catalog_typo_is_refused_naming_the_entry_and_the_key(tmp_path, old, new, message):
+    text = CATALOG_PATH.read_text()
+    assert text.index(old) < text.index('name = "medium_can"')  # the change lands in the first entry
+    bad = tmp_path / "objects.toml"
+    bad.write_text(text.replace(old, new, 1))
+    with pytest.raises(GloveboxError) as refused:
+        Catalog.load(bad)
+    assert str(refused.value) == f"catalog {bad}: {message}"
+
+
+def test_a_glovebox_file_typo_is_refused_naming_the_table_and_the_key(tmp_path):
+    bad = tmp_path / "glovebox.toml"
+    bad.write_text(GLOVEBOX_PATH.read_text().replace("clearance_m =", "clearence_m =", 1))
+    with pytest.raises(GloveboxError, match=r"the top level has no key 'clearence_m' .*did you mean 'clearance_m'\?"):
+        GloveboxConfig.load(bad)
