@@ -74,6 +74,7 @@ def convert_toml_data(data: dict[str, Any], type: type[T], *, where: str,
 def describe_validation_error(exc: msgspec.ValidationError, data: Any, type: Any) -> str:
     """msgspec's message about ``data`` not fitting ``type`` in TOML words: table, key, expected, got."""
     match = _MESSAGE.match(str(exc))
+    assert match is not None  # the pattern matches any text
     text, raw_path = match["text"], match["path"] or "$"
     steps = _resolve(raw_path, data, type)
     unknown = re.match(r"Object contains unknown field `(.+)`$", text)
@@ -153,7 +154,7 @@ def _is_struct(tp: Any) -> bool:
     return isinstance(tp, type) and issubclass(tp, msgspec.Struct)
 
 
-def _args(tp: Any) -> tuple:
+def _args(tp: Any) -> tuple[Any, ...]:
     return typing.get_args(tp)
 
 
@@ -203,7 +204,8 @@ def _table(steps: list[tuple[str | int, Any, Any]]) -> str:
     ``[[objects.parts]] #1 of [[objects]] #3``; "the top level" for none."""
     if not steps:
         return "the top level"
-    labels, keys = [], []
+    labels: list[str] = []
+    keys: list[str] = []
     for i, (name, value, _) in enumerate(steps):
         if isinstance(name, int):
             named = value.get("name") if isinstance(value, dict) else None
