@@ -12,7 +12,7 @@ Zenoh (the camera and perception nodes in ``nodes/`` wrap these).
 - ``distractors``: non-catalog shapes the simulator can render: trained negatives (bottle, jug, a box) and
   calibration-only shapes (mug, tall box, size variants of catalog shapes).
 - ``features`` (CPH + shape features), ``classifier`` (trained models), ``pose``, ``primitives``.
-- ``training`` (``glovebox train``), ``cloud_io`` (PCD/PLY reading, own LZF decoder).
+- ``training`` (``glovebox train``), ``cloud_io`` (PCD/PLY reading by open3d, extra PCD fields kept).
 - ``benchmarks.simulated`` (``glovebox bench perception``), ``benchmarks.real_clouds``
   (``glovebox bench real``).
 """

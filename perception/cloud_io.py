@@ -1,17 +1,20 @@
-"""Reading point-cloud files: xyz from .pcd/.ply (open3d) and every field of a .pcd (own reader).
+"""Reading point-cloud files: xyz from .pcd/.ply and every field of a .pcd, both read by open3d.
 
-Why an own PCD reader: open3d reads x y z (rgb, normals) and silently drops other fields, such as the
-per-point ``label`` of the mOSD segmentation database; no installed library reads them (no pypcd /
-python-pcl here). ``read_pcd_fields`` parses the PCD v0.7 header and the three DATA encodings —
-ascii, binary (row-major records) and binary_compressed (a uint32 compressed size, a uint32
-uncompressed size, then LZF-compressed data laid out field-major: all values of field 0, then of
-field 1, ...). LZF (liblzf's format) is decoded by ``lzf_decompress``: a control byte c < 32 starts a
-literal run of c + 1 bytes; otherwise a back-reference of length (c >> 5) + 2 (7 meaning "add the next
-byte") at distance ((c & 31) << 8 | next byte) + 1 behind the output position.
+``read_pcd_fields`` reads a PCD v0.7 file (DATA ascii, binary or binary_compressed) with open3d's tensor
+reader, which keeps the fields beyond x y z, such as the per-point ``label`` of the mOSD segmentation
+database. Points come in file order (an organised cloud row by row), NaN points kept.
+
+The header is still parsed here, only to check the data against it before open3d reads it: for a
+truncated or inconsistent file (short compressed data, a DATA line without its mode, ascii rows of the
+wrong length) open3d returns a cloud of uninitialised or zero values without an error. A file whose data
+cannot hold POINTS records of the header's fields is refused with the reason, and so is COUNT > 1 (open3d
+keeps the first value of such a field only).
 """
 
 from __future__ import annotations
 
+import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -20,55 +23,31 @@ from msgs.errors import GloveboxError
 
 _PCD_TYPES = {("F", 4): "<f4", ("F", 8): "<f8", ("U", 1): "u1", ("U", 2): "<u2", ("U", 4): "<u4",
               ("I", 1): "i1", ("I", 2): "<i2", ("I", 4): "<i4", ("U", 8): "<u8", ("I", 8): "<i8"}
+_ASCII_NUMBERS = re.compile(rb"[0-9eE+\-.nNaAiIfFtTyY\s]*")
+"""The characters of ascii PCD data (decimal numbers, nan, inf): open3d reads anything else as 0."""
+_VECTOR_FIELDS = {"positions": ("x", "y", "z"), "normals": ("normal_x", "normal_y", "normal_z")}
+"""open3d's names for the fields it groups into (N, 3) attributes, and the file's names of their columns."""
 
 
-def lzf_decompress(data: bytes, out_size: int) -> bytes:
-    """Decode liblzf-compressed ``data`` into exactly ``out_size`` bytes (see the module docstring)."""
-    out = bytearray(out_size)
-    ip, op, n = 0, 0, len(data)
-    try:
-        while ip < n:
-            ctrl = data[ip]
-            ip += 1
-            if ctrl < 32:
-                length = ctrl + 1
-                out[op:op + length] = data[ip:ip + length]
-                ip += length
-                op += length
-            else:
-                length = ctrl >> 5
-                ref = op - ((ctrl & 31) << 8) - 1
-                if length == 7:
-                    length += data[ip]
-                    ip += 1
-                ref -= data[ip]
-                ip += 1
-                length += 2
-                if ref < 0:
-                    raise GloveboxError("LZF: back-reference before the start of the output")
-                if op - ref >= length:
-                    out[op:op + length] = out[ref:ref + length]
-                else:  # overlapping copy repeats a short pattern
-                    for _ in range(length):
-                        out[op] = out[ref]
-                        op += 1
-                        ref += 1
-                    continue
-                op += length
-    except IndexError as exc:
-        raise GloveboxError("LZF: truncated or corrupt data") from exc
-    if op != out_size:
-        raise GloveboxError(f"LZF: decoded {op} bytes, header says {out_size}")
-    return bytes(out)
+@dataclass(frozen=True)
+class PcdHeader:
+    """The parts of a PCD header that say how much data follows: field names, value types (numpy
+    dtypes), the number of points, the DATA mode and where the data starts (byte offset)."""
+
+    fields: list[str]
+    dtypes: list[np.dtype]
+    points: int
+    mode: str
+    data_offset: int
+
+    @property
+    def record_bytes(self) -> int:
+        """Bytes of one point (one value of every field)."""
+        return sum(dt.itemsize for dt in self.dtypes)
 
 
-def read_pcd_fields(path: Path | str) -> dict[str, np.ndarray]:
-    """Every field of a PCD file as a (POINTS,) array (or (POINTS, COUNT) for COUNT > 1)."""
-    path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise GloveboxError(f"cannot read {path}: {exc}") from exc
+def read_pcd_header(raw: bytes, path: Path) -> PcdHeader:
+    """The header of the PCD file content ``raw``; GloveboxError naming ``path`` when it is incomplete."""
     header: dict[str, list[str]] = {}
     pos = 0
     while True:
@@ -91,50 +70,78 @@ def read_pcd_fields(path: Path | str) -> dict[str, np.ndarray]:
         n = int(header["POINTS"][0]) if "POINTS" in header else int(header["WIDTH"][0]) * int(header["HEIGHT"][0])
         dtypes = [np.dtype(_PCD_TYPES[(t, s)]) for t, s in zip(types, sizes, strict=True)]
         mode = header["DATA"][0].lower()
+        if len(counts) != len(fields):
+            raise ValueError(f"{len(fields)} FIELDS, {len(counts)} COUNT values")
     except (KeyError, ValueError, IndexError) as exc:
         raise GloveboxError(f"{path}: bad PCD header ({exc})") from exc
-    body = raw[pos:]
-    out: dict[str, np.ndarray] = {}
-    if mode == "ascii":
-        try:
-            table = np.loadtxt(body.decode("ascii").splitlines(), dtype=np.float64, ndmin=2)
-        except ValueError as exc:
-            raise GloveboxError(f"{path}: bad ascii PCD data ({exc})") from exc
-        if table.shape[1] != sum(counts):
-            raise GloveboxError(f"{path}: ascii PCD rows have {table.shape[1]} values, the header's fields "
-                                f"{sum(counts)}")
-        col = 0
-        for f, dt, c in zip(fields, dtypes, counts, strict=True):
-            vals = table[:, col:col + c].astype(dt)
-            out[f] = vals[:, 0] if c == 1 else vals
-            col += c
-    elif mode == "binary":
-        layout = enumerate(zip(fields, dtypes, counts, strict=True))
-        rec = np.dtype([(f"{f}_{i}", dt, (c,)) for i, (f, dt, c) in layout])
-        if len(body) < n * rec.itemsize:
+    wide = [f for f, c in zip(fields, counts, strict=True) if c != 1]
+    if wide:
+        raise GloveboxError(f"{path}: PCD fields {wide} have COUNT > 1, which open3d does not read")
+    if not all(k in fields for k in "xyz"):
+        raise GloveboxError(f"{path}: PCD has no x y z fields")
+    if mode not in ("ascii", "binary", "binary_compressed"):
+        raise GloveboxError(f"{path}: unknown PCD DATA mode {mode!r}")
+    if n <= 0:
+        raise GloveboxError(f"{path}: PCD has no points (POINTS {n})")
+    return PcdHeader(fields, dtypes, n, mode, pos)
+
+
+def check_pcd_data(header: PcdHeader, body: bytes, path: Path) -> None:
+    """GloveboxError unless ``body`` (what follows the DATA line) holds the header's POINTS records."""
+    n = header.points
+    if header.mode == "ascii":
+        if not _ASCII_NUMBERS.fullmatch(body):
+            raise GloveboxError(f"{path}: bad ascii PCD data (not only numbers)")
+        widths = [len(row.split()) for row in body.splitlines() if row.strip()]
+        bad = next((w for w in widths if w != len(header.fields)), None)
+        if bad is not None:
+            raise GloveboxError(f"{path}: ascii PCD rows have {bad} values, the header's fields {len(header.fields)}")
+        if len(widths) != n:
+            raise GloveboxError(f"{path}: ascii PCD data has {len(widths)} rows, POINTS says {n}")
+    elif header.mode == "binary":
+        if len(body) < n * header.record_bytes:
             raise GloveboxError(f"{path}: binary PCD data is truncated")
-        arr = np.frombuffer(body[:n * rec.itemsize], dtype=rec)
-        for i, (f, c) in enumerate(zip(fields, counts, strict=True)):
-            vals = arr[f"{f}_{i}"]
-            out[f] = vals[:, 0] if c == 1 else vals
-    elif mode == "binary_compressed":
+    else:  # binary_compressed: uint32 compressed size, uint32 uncompressed size, then the LZF data
         if len(body) < 8:
             raise GloveboxError(f"{path}: binary_compressed PCD data is truncated")
-        csize, usize = np.frombuffer(body[:8], dtype="<u4")
-        data = lzf_decompress(body[8:8 + int(csize)], int(usize))
-        need = n * sum(c * dt.itemsize for dt, c in zip(dtypes, counts, strict=True))
-        if len(data) < need:
-            raise GloveboxError(f"{path}: binary_compressed PCD data holds {len(data)} bytes, {n} points of "
-                                f"these fields need {need}")
-        offset = 0
-        for f, dt, c in zip(fields, dtypes, counts, strict=True):
-            nbytes = n * c * dt.itemsize
-            vals = np.frombuffer(data[offset:offset + nbytes], dtype=dt).reshape(n, c)
-            out[f] = vals[:, 0] if c == 1 else vals
-            offset += nbytes
-    else:
-        raise GloveboxError(f"{path}: unknown PCD DATA mode {mode!r}")
-    return out
+        csize, usize = (int(v) for v in np.frombuffer(body[:8], dtype="<u4"))
+        if len(body) < 8 + csize:
+            raise GloveboxError(f"{path}: binary_compressed PCD data is truncated ({len(body) - 8} of {csize} "
+                                f"compressed bytes)")
+        need = n * header.record_bytes
+        if usize < need:
+            raise GloveboxError(f"{path}: binary_compressed PCD data holds {usize} bytes, {n} points of these "
+                                f"fields need {need}")
+
+
+def read_pcd_fields(path: Path | str) -> dict[str, np.ndarray]:
+    """Every field of a PCD file as a (POINTS,) array of its type, in file order, except rgb / rgba:
+    open3d unpacks those into ``colors``, (POINTS, 3) uint8 red, green, blue (the alpha byte is dropped)."""
+    import open3d as o3d
+
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise GloveboxError(f"cannot read {path}: {exc}") from exc
+    header = read_pcd_header(raw, path)
+    check_pcd_data(header, raw[header.data_offset:], path)
+    # open3d's own warnings would only repeat what the checks above and the error below say
+    with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
+        cloud = o3d.t.io.read_point_cloud(str(path))
+    attributes = {name: cloud.point[name].numpy() for name in cloud.point}
+    positions = attributes.get("positions")
+    if positions is None or len(positions) != header.points:
+        raise GloveboxError(f"{path}: open3d could not read the PCD data (corrupt compressed data?)")
+    columns: dict[str, np.ndarray] = {}
+    for name, values in attributes.items():
+        if name in _VECTOR_FIELDS:
+            for i, column in enumerate(_VECTOR_FIELDS[name]):
+                columns[column] = np.ascontiguousarray(values[:, i])
+        else:
+            columns[name] = values[:, 0] if values.ndim == 2 and values.shape[1] == 1 else values
+    order = ["colors" if f in ("rgb", "rgba") else f for f in header.fields]
+    return {name: columns[name] for name in order if name in columns}
 
 
 def read_cloud(path: Path | str) -> np.ndarray:
@@ -144,8 +151,6 @@ def read_cloud(path: Path | str) -> np.ndarray:
         raise GloveboxError(f"no such cloud file: {path}")
     if path.suffix.lower() == ".pcd":
         f = read_pcd_fields(path)
-        if not all(k in f for k in "xyz"):
-            raise GloveboxError(f"{path}: PCD has no x y z fields")
         return np.column_stack([f["x"], f["y"], f["z"]]).astype(np.float64)
     if path.suffix.lower() == ".ply":
         import open3d as o3d

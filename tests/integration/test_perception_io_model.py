@@ -1,5 +1,6 @@
-"""Cloud files (own PCD reader incl. LZF, checked against open3d's writer), the committed model, a
-small training run, and the perception commands end to end."""
+"""Cloud files (the PCD reader on open3d: every field in file order, checked against open3d's writer and
+hand-written files; data that disagrees with its header refused), the committed model, a small training
+run, and the perception commands end to end."""
 
 import json
 import subprocess
@@ -11,7 +12,7 @@ import pytest
 
 from msgs.errors import GloveboxError
 from perception.classifier import DEFAULT_MODEL_PATH, ObjectModels
-from perception.cloud_io import lzf_decompress, read_cloud, read_pcd_fields
+from perception.cloud_io import read_cloud, read_pcd_fields
 from perception.distractors import calibration_distractor_names, distractor_names
 from perception.features import cluster_features
 from perception.kinect_simulator import KinectSimulator
@@ -41,30 +42,74 @@ def test_pcd_reader_matches_open3d_writer(tmp_path, mode):
     assert np.allclose(read_cloud(path), got)
 
 
-def test_pcd_extra_fields_are_kept(tmp_path):
-    """A hand-written binary_compressed PCD with a label field (what open3d drops)."""
-    n = 64
-    label = np.repeat(np.array([1, 20, 30, 31], np.uint32), n // 4)
-    xyz = _cloud(6400)[:n].astype(np.float32)
-    body = label.tobytes() + xyz[:, 0].tobytes() + xyz[:, 1].tobytes() + xyz[:, 2].tobytes()
-    # LZF with literal runs only (each run: length-1 byte, then up to 32 bytes) is valid LZF
-    comp = b"".join(bytes([len(body[i:i + 32]) - 1]) + body[i:i + 32] for i in range(0, len(body), 32))
-    header = (f"VERSION 0.7\nFIELDS label x y z\nSIZE 4 4 4 4\nTYPE U F F F\nCOUNT 1 1 1 1\nWIDTH {n}\n"
-              f"HEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA binary_compressed\n").encode()
-    path = tmp_path / "labels.pcd"
-    path.write_bytes(header + np.array([len(comp), len(body)], "<u4").tobytes() + comp)
-    f = read_pcd_fields(path)
-    assert np.array_equal(f["label"], label) and np.allclose(f["z"], xyz[:, 2])
+PCD_HEADER = ("VERSION 0.7\nFIELDS {fields}\nSIZE {sizes}\nTYPE {types}\nCOUNT {counts}\nWIDTH {n}\nHEIGHT 1\n"
+              "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA {mode}\n")
 
 
-def test_lzf_back_reference_and_errors():
-    # literal "ab", then a back-reference of length 4 at distance 2: "ababab"
-    data = bytes([1]) + b"ab" + bytes([(2 << 5) | 0, 1])
-    assert lzf_decompress(data, 6) == b"ababab"
-    with pytest.raises(GloveboxError):
-        lzf_decompress(data, 7)
-    with pytest.raises(GloveboxError):
-        lzf_decompress(bytes([(2 << 5), 9]), 4)
+def _literal_lzf(body: bytes) -> bytes:
+    """LZF of literal runs only (each run: its length - 1 in one byte, then up to 32 bytes): valid LZF."""
+    return b"".join(bytes([len(body[i:i + 32]) - 1]) + body[i:i + 32] for i in range(0, len(body), 32))
+
+
+def _labelled_pcd(path, mode: str, n: int = 64) -> dict[str, np.ndarray]:
+    """A PCD with a label (uint32), x y z (float32), an intensity (float64) and a ring (uint16) field,
+    written by hand in DATA ``mode``; returns the arrays written."""
+    rng = np.random.default_rng(7)
+    cols = {"label": np.repeat(np.array([1, 20, 30, 31], np.uint32), n // 4),
+            **{k: _cloud(6400)[:n, i].astype(np.float32) for i, k in enumerate("xyz")},
+            "intensity": rng.uniform(0, 100, n), "ring": rng.integers(0, 64, n).astype(np.uint16)}
+    cols["x"][5] = np.nan  # a missing reading stays a NaN point in its place
+    header = PCD_HEADER.format(fields=" ".join(cols), sizes="4 4 4 4 8 2", types="U F F F F U",
+                               counts="1 1 1 1 1 1", n=n, mode=mode).encode()
+    if mode == "ascii":
+        rows = zip(*(c.tolist() for c in cols.values()), strict=True)
+        body = "".join(" ".join(repr(v) for v in row) + "\n" for row in rows).encode()
+    elif mode == "binary":
+        rec = np.dtype([(k, c.dtype) for k, c in cols.items()])
+        table = np.empty(n, rec)
+        for k, c in cols.items():
+            table[k] = c
+        body = table.tobytes()
+    else:  # binary_compressed: field-major (all labels, then all x, ...), LZF-compressed
+        raw = b"".join(c.tobytes() for c in cols.values())
+        comp = _literal_lzf(raw)
+        body = np.array([len(comp), len(raw)], "<u4").tobytes() + comp
+    path.write_bytes(header + body)
+    return cols
+
+
+@pytest.mark.parametrize("mode", ["ascii", "binary", "binary_compressed"])
+def test_pcd_extra_fields_are_kept_in_file_order_with_their_types(tmp_path, mode):
+    path = tmp_path / f"labels_{mode}.pcd"
+    written = _labelled_pcd(path, mode)
+    got = read_pcd_fields(path)
+    assert list(got) == list(written)
+    for name, values in written.items():
+        assert got[name].dtype == values.dtype, name
+        assert np.array_equal(got[name], values, equal_nan=True), name
+    xyz = read_cloud(path)
+    assert xyz.dtype == np.float64 and np.isnan(xyz[5, 0])
+    assert np.array_equal(xyz, np.column_stack([written[k] for k in "xyz"]).astype(np.float64), equal_nan=True)
+
+
+def test_pcd_colours_come_unpacked_and_nan_points_are_kept(tmp_path):
+    n = 20
+    xyz = np.full((n, 3), np.nan, np.float32)
+    xyz[3] = (0.1, 0.2, 0.3)
+    rgba = np.full(n, 0xFF204080, np.uint32)  # alpha 255, red 0x20, green 0x40, blue 0x80
+    table = np.empty(n, [("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("rgba", "<u4")])
+    for i, k in enumerate("xyz"):
+        table[k] = xyz[:, i]
+    table["rgba"] = rgba
+    path = tmp_path / "nan.pcd"
+    path.write_bytes(PCD_HEADER.format(fields="x y z rgba", sizes="4 4 4 4", types="F F F U", counts="1 1 1 1", n=n,
+                                       mode="binary").encode() + table.tobytes())
+    got = read_pcd_fields(path)
+    assert list(got) == ["x", "y", "z", "colors"]
+    assert got["colors"].dtype == np.uint8 and np.all(got["colors"] == [0x20, 0x40, 0x80])
+    pts = read_cloud(path)
+    assert pts.shape == (n, 3) and np.isnan(pts).all(axis=1).sum() == n - 1  # perception drops them
+    assert np.allclose(pts[3], (0.1, 0.2, 0.3))
 
 
 def test_bad_cloud_files(tmp_path):
@@ -72,24 +117,48 @@ def test_bad_cloud_files(tmp_path):
         read_cloud(tmp_path / "none.pcd")
     bad = tmp_path / "bad.pcd"
     bad.write_bytes(b"VERSION 0.7\nFIELDS x y z\n")
-    with pytest.raises(GloveboxError):
+    with pytest.raises(GloveboxError, match="no DATA line"):
         read_cloud(bad)
+    empty = tmp_path / "empty.pcd"
+    empty.write_bytes(b"")
+    with pytest.raises(GloveboxError, match="no DATA line"):
+        read_cloud(empty)
     txt = tmp_path / "c.xyz"
     txt.write_text("0 0 0\n")
     with pytest.raises(GloveboxError):
         read_cloud(txt)
 
 
-@pytest.mark.parametrize(("header_line", "data", "needle"), [
-    ("DATA binary_compressed", np.array([33, 32], "<u4").tobytes() + bytes([31]) + bytes(32), "need 120"),
-    ("DATA", b"", "bad PCD header"),
-    ("DATA ascii", b"1 2 3 4\n5 6 7 8\n", "4 values"),
-])
-def test_pcd_data_that_disagrees_with_its_header(tmp_path, header_line, data, needle):
-    # 10 points of x y z float32 = 120 bytes; each file here holds something else
+XYZ_HEADER = PCD_HEADER.format(fields="x y z", sizes="4 4 4", types="F F F", counts="1 1 1", n=10, mode="{mode}")
+"""10 points of x y z float32 = 120 bytes of binary data, 10 rows of 3 values in ascii."""
+
+
+BAD_PCDS = [
+    (XYZ_HEADER.format(mode="binary_compressed"), np.array([33, 32], "<u4").tobytes() + bytes([31]) + bytes(32),
+     "need 120"),
+    (XYZ_HEADER.format(mode="binary_compressed"), np.array([200, 120], "<u4").tobytes() + bytes(40),
+     "truncated"),
+    # the sizes agree, the compressed bytes are no LZF (a back-reference before the start)
+    (XYZ_HEADER.format(mode="binary_compressed"), np.array([4, 120], "<u4").tobytes() + bytes([0xE0, 5, 0, 0]),
+     "could not read"),
+    (XYZ_HEADER.format(mode="binary"), bytes(60), "truncated"),
+    (XYZ_HEADER.replace("DATA {mode}", "DATA"), b"", "bad PCD header"),
+    (XYZ_HEADER.format(mode="lzma"), bytes(120), "unknown PCD DATA mode"),
+    (XYZ_HEADER.format(mode="ascii"), b"1 2 3 4\n5 6 7 8\n", "4 values"),
+    (XYZ_HEADER.format(mode="ascii"), b"1 2 3\n5 6 7\n", "2 rows"),
+    (XYZ_HEADER.format(mode="ascii"), b"1 2 x\n" * 10, "not only numbers"),
+    (XYZ_HEADER.replace("FIELDS x y z", "FIELDS x y q").format(mode="binary"), bytes(120), "no x y z"),
+    (XYZ_HEADER.replace("COUNT 1 1 1", "COUNT 1 1 3").format(mode="binary"), bytes(200), "COUNT > 1"),
+    (XYZ_HEADER.replace("POINTS 10", "POINTS 0").format(mode="binary"), b"", "no points"),
+]
+"""(header, data, what the error says) of files whose data does not hold what their header announces."""
+
+
+@pytest.mark.parametrize(("header", "data", "needle"), BAD_PCDS, ids=[needle for _, _, needle in BAD_PCDS])
+def test_pcd_data_that_disagrees_with_its_header(tmp_path, header, data, needle):
+    # open3d alone reads most of these as a cloud of zeros or uninitialised values, without an error
     path = tmp_path / "short.pcd"
-    path.write_bytes(b"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 10\nHEIGHT 1\n"
-                     b"POINTS 10\n" + header_line.encode() + b"\n" + data)
+    path.write_bytes(header.encode() + data)
     with pytest.raises(GloveboxError, match=needle):
         read_pcd_fields(path)
 
