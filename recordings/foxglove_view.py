@@ -1,33 +1,8 @@
 """Foxglove-schema channels next to the byte-exact ones, so a recording opens in Foxglove as it is.
 
-Built on ``foxglove-schemas-protobuf`` (the official generated protobuf classes) and
-``mcap-protobuf-support`` (their FileDescriptorSet as the MCAP schema), written into the same file
-through ``McapRecordWriter.add_channel`` / ``write_to_channel``. Channels (topics), frame ``base_link``:
-
-- ``<ns>/view/cloud`` — ``foxglove.PointCloud``: each depth frame back-projected and moved into the
-  robot base frame, decimated (every ``cloud_stride_px``-th pixel in u and v, at most one cloud per
-  ``cloud_period_s``) because the full 30 Hz VGA cloud would be 111 MB/s; point clouds from files
-  and lidars likewise, capped at ``max_cloud_points``. A pixel (u, v) of depth z metres is
-  x = (u - cx) z / fx, y = (v - cy) z / fy in the optical frame, then p_base = R p + t with the
-  camera pose (R, t) the message carries.
-- ``<ns>/view/objects`` — ``foxglove.SceneUpdate``: each identified object as its primitive
-  (cylinder of diameter 2r and height h for cylinders, a cylinder wider at the top for bowls, a cube
-  of its dimensions and yaw for boxes and unique objects) standing on its base point, with its label.
-  Each update replaces the previous frame's objects.
-- ``<ns>/view/grasps`` — ``foxglove.SceneUpdate``: per planned object the approach pose as a blue
-  arrow and the grasp (end-effector) pose as a red arrow, as in the thesis's figures; each arrow
-  points along the TCP +x axis (the approach direction) and ends at the pose. A failed plan shows its
-  reason as text at the object.
-- ``<ns>/view/tf`` — ``foxglove.FrameTransforms``: the camera's optical frame (``<camera_id>``),
-  the arm's link frames at the plan's IK solution (``ik/<link>``, forward kinematics by pinocchio
-  through ``robots.robot_model``), and the moving arm from the robot's joint states (``arm/<link>``, at
-  most one set per ``arm_period_s``, and always the last before a pause), each relative to ``base_link``.
-- ``<ns>/view/trajectories`` — ``foxglove.SceneUpdate``: each trajectory sent to the robot as the line its
-  TCP follows (forward kinematics of every point), coloured per segment (transit grey, approach blue,
-  close/lift/retreat green).
-- ``<ns>/view/outcomes`` — ``foxglove.Log``: each pick's outcome (``PickOutcome``) as one line, INFO
-  when held ("held small_can: lifted 100 mm, slipped 0.4 mm in 2 s"), WARNING with the reason when not; the
-  Log panel lists them.
+The messages are foxglove-sdk's (``foxglove.messages``: each encodes itself as protobuf, its class gives
+the FileDescriptorSet schema), written into the same file through ``McapRecordWriter.add_channel`` /
+``write_to_channel``; frame ``base_link``. The channels and what each draws: ``FoxgloveView``.
 
 The same code draws a recording (``nodes.recorder_node``) and the live Foxglove server
 (``nodes.foxglove_node``): ``writer`` is anything with ``add_channel`` and ``write_to_channel``. Live,
@@ -42,26 +17,31 @@ import logging
 import threading
 
 import numpy as np
-from foxglove_schemas_protobuf.ArrowPrimitive_pb2 import ArrowPrimitive
-from foxglove_schemas_protobuf.Color_pb2 import Color
-from foxglove_schemas_protobuf.CubePrimitive_pb2 import CubePrimitive
-from foxglove_schemas_protobuf.CylinderPrimitive_pb2 import CylinderPrimitive
-from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
-from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
-from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
-from foxglove_schemas_protobuf.Log_pb2 import Log
-from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
-from foxglove_schemas_protobuf.Point3_pb2 import Point3
-from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud as FoxPointCloud
-from foxglove_schemas_protobuf.Pose_pb2 import Pose as FoxPose
-from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
-from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
-from foxglove_schemas_protobuf.SceneEntityDeletion_pb2 import SceneEntityDeletion
-from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
-from foxglove_schemas_protobuf.TextPrimitive_pb2 import TextPrimitive
-from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
-from google.protobuf.timestamp_pb2 import Timestamp
-from mcap_protobuf.schema import build_file_descriptor_set
+from foxglove.messages import (
+    ArrowPrimitive,
+    Color,
+    CubePrimitive,
+    CylinderPrimitive,
+    FrameTransform,
+    FrameTransforms,
+    LinePrimitive,
+    LinePrimitiveLineType,
+    Log,
+    LogLevel,
+    PackedElementField,
+    PackedElementFieldNumericType,
+    Point3,
+    Quaternion,
+    SceneEntity,
+    SceneEntityDeletion,
+    SceneEntityDeletionType,
+    SceneUpdate,
+    TextPrimitive,
+    Timestamp,
+    Vector3,
+)
+from foxglove.messages import PointCloud as FoxPointCloud
+from foxglove.messages import Pose as FoxPose
 
 from msgs.camera import DepthImage, PointCloud
 from msgs.codec import decode
@@ -100,7 +80,7 @@ def view_topics(namespace: str) -> dict[str, str]:
 
 
 def _stamp(ns: int) -> Timestamp:
-    return Timestamp(seconds=int(ns // 1_000_000_000), nanos=int(ns % 1_000_000_000))
+    return Timestamp(sec=int(ns // 1_000_000_000), nsec=int(ns % 1_000_000_000))
 
 
 def _pose(position, orientation_xyzw=(0.0, 0.0, 0.0, 1.0)) -> FoxPose:
@@ -128,7 +108,8 @@ def depth_to_base_points(depth: DepthImage, stride_px: int) -> np.ndarray:
 def point_cloud_message(points: np.ndarray, frame_id: str, log_time_ns: int) -> FoxPointCloud:
     """A foxglove.PointCloud of float32 xyz (12-byte stride, little-endian)."""
     pts = np.ascontiguousarray(points, dtype="<f4").reshape(-1, 3)
-    fields = [PackedElementField(name=n, offset=4 * i, type=PackedElementField.FLOAT32) for i, n in enumerate("xyz")]
+    fields = [PackedElementField(name=n, offset=4 * i, type=PackedElementFieldNumericType.Float32)
+              for i, n in enumerate("xyz")]
     return FoxPointCloud(timestamp=_stamp(log_time_ns), frame_id=frame_id, pose=_pose((0, 0, 0)), point_stride=12,
                          fields=fields, data=pts.tobytes())
 
@@ -141,23 +122,23 @@ def objects_update(objects: ObjectList, log_time_ns: int) -> SceneUpdate:
         height = o.height or o.dimensions[2] or 0.05
         centre = (o.position[0], o.position[1], o.position[2] + height / 2)
         yaw = np.radians(o.yaw_deg)
-        entity = SceneEntity(timestamp=_stamp(log_time_ns), frame_id=BASE_FRAME, id=f"object/{i}/{o.label}",
-                             frame_locked=True)
+        cylinders, cubes = [], []
         if o.primitive in ("cylinder", "bowl") and o.radius > 0:
             d = 2 * o.radius
-            entity.cylinders.append(CylinderPrimitive(
+            cylinders.append(CylinderPrimitive(
                 pose=_pose(centre, quaternion_from_yaw(yaw)), size=Vector3(x=d, y=d, z=height),
                 bottom_scale=0.6 if o.primitive == "bowl" else 1.0, top_scale=1.0, color=color))
         else:
             dx, dy, dz = o.dimensions if any(o.dimensions) else (2 * (o.radius or 0.03),) * 2 + (height,)
-            entity.cubes.append(CubePrimitive(pose=_pose(centre, quaternion_from_yaw(yaw)),
-                                              size=Vector3(x=dx, y=dy, z=dz or height), color=color))
-        entity.texts.append(TextPrimitive(
+            cubes.append(CubePrimitive(pose=_pose(centre, quaternion_from_yaw(yaw)),
+                                       size=Vector3(x=dx, y=dy, z=dz or height), color=color))
+        label = TextPrimitive(
             pose=_pose((o.position[0], o.position[1], o.position[2] + height + 0.03)), billboard=True,
-            font_size=14, scale_invariant=True, color=TEXT_WHITE, text=f"{o.label} ({o.confidence:.2f})"))
-        entities.append(entity)
-    return SceneUpdate(deletions=[SceneEntityDeletion(timestamp=_stamp(log_time_ns), type=SceneEntityDeletion.ALL)],
-                       entities=entities)
+            font_size=14, scale_invariant=True, color=TEXT_WHITE, text=f"{o.label} ({o.confidence:.2f})")
+        entities.append(SceneEntity(timestamp=_stamp(log_time_ns), frame_id=BASE_FRAME, id=f"object/{i}/{o.label}",
+                                    frame_locked=True, cylinders=cylinders, cubes=cubes, texts=[label]))
+    deletion = SceneEntityDeletion(timestamp=_stamp(log_time_ns), type=SceneEntityDeletionType.All)
+    return SceneUpdate(deletions=[deletion], entities=entities)
 
 
 def arrow_ending_at(pose: Pose, color: Color, length_m: float = ARROW_LENGTH_M) -> ArrowPrimitive:
@@ -171,17 +152,17 @@ def arrow_ending_at(pose: Pose, color: Color, length_m: float = ARROW_LENGTH_M) 
 def grasp_update(plan: GraspPlan, log_time_ns: int) -> SceneUpdate:
     """Blue approach and red grasp arrows of a successful plan, or its reason as text when it failed."""
     name = plan.object or (plan.detected.label if plan.detected else "object")
-    entity = SceneEntity(timestamp=_stamp(log_time_ns), frame_id=BASE_FRAME, id=f"grasp/{name}", frame_locked=True)
+    arrows = []
     if plan.success and plan.approach is not None and plan.eef is not None:
-        entity.arrows.append(arrow_ending_at(plan.approach, APPROACH_BLUE))
-        entity.arrows.append(arrow_ending_at(plan.eef, GRASP_RED))
+        arrows = [arrow_ending_at(plan.approach, APPROACH_BLUE), arrow_ending_at(plan.eef, GRASP_RED)]
         text, where = f"{name}: {plan.strategy} / {plan.mode}", plan.eef.position
     else:
         base = plan.detected.position if plan.detected else (0.0, 0.0, 0.0)
         text, where = f"{name}: no grasp — {plan.reason}", base
-    entity.texts.append(TextPrimitive(pose=_pose((where[0], where[1], where[2] + 0.12)), billboard=True, font_size=12,
-                                      scale_invariant=True, color=TEXT_WHITE, text=text))
-    return SceneUpdate(entities=[entity])
+    label = TextPrimitive(pose=_pose((where[0], where[1], where[2] + 0.12)), billboard=True, font_size=12,
+                          scale_invariant=True, color=TEXT_WHITE, text=text)
+    return SceneUpdate(entities=[SceneEntity(timestamp=_stamp(log_time_ns), frame_id=BASE_FRAME, id=f"grasp/{name}",
+                                             frame_locked=True, arrows=arrows, texts=[label])])
 
 
 def arm_transforms(q: list[float], log_time_ns: int, prefix: str = "ik/") -> list[FrameTransform]:
@@ -211,22 +192,20 @@ def tcp_path(trajectory: JointTrajectory) -> np.ndarray:
 def trajectory_update(trajectory: JointTrajectory, log_time_ns: int) -> SceneUpdate:
     """The TCP path of ``trajectory`` as one line strip per segment (see the module docstring)."""
     path = tcp_path(trajectory)
-    entity = SceneEntity(timestamp=_stamp(log_time_ns), frame_id=BASE_FRAME, id=f"trajectory/{trajectory.id}",
-                         frame_locked=True)
-    segments = trajectory.segments or []
-    for s in segments:
+    lines = []
+    for s in trajectory.segments or []:
         points = [Point3(x=float(x), y=float(y), z=float(z)) for x, y, z in path[s.start:s.end + 1]]
         if len(points) < 2:
             continue
-        entity.lines.append(LinePrimitive(type=LinePrimitive.LINE_STRIP, pose=_pose((0, 0, 0)), thickness=3.0,
-                                          scale_invariant=True, points=points,
-                                          color=SEGMENT_COLOURS.get(s.name, CARRY_GREEN)))
-    return SceneUpdate(entities=[entity])
+        lines.append(LinePrimitive(type=LinePrimitiveLineType.LineStrip, pose=_pose((0, 0, 0)), thickness=3.0,
+                                   scale_invariant=True, points=points, color=SEGMENT_COLOURS.get(s.name, CARRY_GREEN)))
+    return SceneUpdate(entities=[SceneEntity(timestamp=_stamp(log_time_ns), frame_id=BASE_FRAME,
+                                             id=f"trajectory/{trajectory.id}", frame_locked=True, lines=lines)])
 
 
 def outcome_log(outcome: PickOutcome, log_time_ns: int) -> Log:
     """A pick's outcome as one Log line (PickOutcome.summary): INFO held, WARNING not."""
-    return Log(timestamp=_stamp(log_time_ns), level=Log.INFO if outcome.held else Log.WARNING,
+    return Log(timestamp=_stamp(log_time_ns), level=LogLevel.Info if outcome.held else LogLevel.Warning,
                message=outcome.summary(), name=f"pick/{outcome.source or 'robot'}")
 
 
@@ -241,7 +220,34 @@ def camera_transform(camera_id: str, pose: Pose, log_time_ns: int) -> FrameTrans
 class FoxgloveView:
     """Turns recorded glovebox messages into Foxglove channels of ``writer`` (an McapRecordWriter).
 
-    ``on_message(key, payload, log_time_ns)`` is called by the writer after each byte-exact write."""
+    ``on_message(key, payload, log_time_ns)`` is called by the writer after each byte-exact write.
+    Channels (topics), frame ``base_link``:
+
+    - ``<ns>/view/cloud`` — ``foxglove.PointCloud``: each depth frame back-projected and moved into the
+      robot base frame, decimated (every ``cloud_stride_px``-th pixel in u and v, at most one cloud per
+      ``cloud_period_s``) because the full 30 Hz VGA cloud would be 111 MB/s; point clouds from files
+      and lidars likewise, capped at ``max_cloud_points``. A pixel (u, v) of depth z metres is
+      x = (u - cx) z / fx, y = (v - cy) z / fy in the optical frame, then p_base = R p + t with the
+      camera pose (R, t) the message carries.
+    - ``<ns>/view/objects`` — ``foxglove.SceneUpdate``: each identified object as its primitive
+      (cylinder of diameter 2r and height h for cylinders, a cylinder wider at the top for bowls, a cube
+      of its dimensions and yaw for boxes and unique objects) standing on its base point, with its label.
+      Each update replaces the previous frame's objects.
+    - ``<ns>/view/grasps`` — ``foxglove.SceneUpdate``: per planned object the approach pose as a blue
+      arrow and the grasp (end-effector) pose as a red arrow, as in the thesis's figures; each arrow
+      points along the TCP +x axis (the approach direction) and ends at the pose. A failed plan shows its
+      reason as text at the object.
+    - ``<ns>/view/tf`` — ``foxglove.FrameTransforms``: the camera's optical frame (``<camera_id>``),
+      the arm's link frames at the plan's IK solution (``ik/<link>``, forward kinematics by pinocchio
+      through ``robots.robot_model``), and the moving arm from the robot's joint states (``arm/<link>``, at
+      most one set per ``arm_period_s``, and always the last before a pause), each relative to ``base_link``.
+    - ``<ns>/view/trajectories`` — ``foxglove.SceneUpdate``: each trajectory sent to the robot as the line its
+      TCP follows (forward kinematics of every point), coloured per segment (transit grey, approach blue,
+      close/lift/retreat green).
+    - ``<ns>/view/outcomes`` — ``foxglove.Log``: each pick's outcome (``PickOutcome``) as one line, INFO
+      when held ("held small_can: lifted 100 mm, slipped 0.4 mm in 2 s"), WARNING with the reason when not; the
+      Log panel lists them.
+    """
 
     def __init__(self, writer, namespace: str, *, cloud_stride_px: int = 4, cloud_period_s: float = 0.2,
                  max_cloud_points: int = 20_000, arm_period_s: float = 0.05,
@@ -269,8 +275,8 @@ class FoxgloveView:
     def _register(self, name: str, kind) -> None:
         topic = self.topics[name]
         if topic not in self._registered:
-            self.writer.add_channel(topic, "protobuf", kind.DESCRIPTOR.full_name, "protobuf",
-                                    build_file_descriptor_set(kind).SerializeToString())
+            schema = kind.get_schema()  # name "foxglove.<Type>", encoding "protobuf", a FileDescriptorSet
+            self.writer.add_channel(topic, "protobuf", schema.name, schema.encoding, schema.data)
             self._registered.add(topic)
 
     def register_channels(self) -> None:
@@ -282,7 +288,7 @@ class FoxgloveView:
 
     def _emit(self, name: str, message, log_time_ns: int) -> None:
         self._register(name, type(message))
-        self.writer.write_to_channel(self.topics[name], message.SerializeToString(), log_time_ns)
+        self.writer.write_to_channel(self.topics[name], message.encode(), log_time_ns)
         self.written[name] += 1
 
     def on_message(self, key: str, payload: bytes, log_time_ns: int) -> None:

@@ -1,12 +1,13 @@
 """Foxglove live (nodes/foxglove_node.py): a Foxglove WebSocket client (``websockets`` speaking the Foxglove
 WebSocket protocol: foxglove-sdk ≥ 0.30 names it ``foxglove.sdk.v1``, earlier servers ``foxglove.websocket.v1``;
 the client offers both) connects to the running node, gets the server info and the channel
-advertisements, subscribes to the cloud and tf channels and decodes their messages with the Foxglove protobuf
-schemas; the arm's frames follow the robot's joint states."""
+advertisements, subscribes to the cloud and tf channels and decodes their messages with the protobuf schema
+each advertisement carries, as Foxglove does; the arm's frames follow the robot's joint states."""
 
 from __future__ import annotations
 
 import asyncio
+import base64
 import itertools
 import json
 import socket
@@ -15,9 +16,8 @@ import time
 
 import pytest
 import websockets
-from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
-from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from helpers.launch import Launch
+from helpers.protobuf_schema import decode
 
 from msgs import keys
 from msgs.codec import encode
@@ -71,15 +71,10 @@ async def watch(url: str, topics: dict[str, str], want_frames: set[str], timeout
                 continue
             assert frame[0] == 0x01  # MessageData: opcode, subscription id, log time, payload
             sub_id, log_time_ns = struct.unpack_from("<IQ", frame, 1)
-            payload = frame[13:]
-            if subscribed[sub_id] == topics["cloud"]:
-                cloud = PointCloud()
-                cloud.ParseFromString(payload)
-                out["clouds"].append(cloud)
-            else:
-                tf = FrameTransforms()
-                tf.ParseFromString(payload)
-                out["tf"].append(tf)
+            ch = out["channels"][subscribed[sub_id]]
+            assert ch["schemaEncoding"] == "protobuf"  # the schema: a base64 FileDescriptorSet
+            message = decode(ch["schemaName"], base64.b64decode(ch["schema"]), frame[13:])
+            out["clouds" if subscribed[sub_id] == topics["cloud"] else "tf"].append(message)
             frames = {t.child_frame_id for m in out["tf"] for t in m.transforms}
             if out["clouds"] and want_frames <= frames:
                 break

@@ -1,4 +1,4 @@
-"""The Foxglove channels of a recording, read back with the Foxglove protobuf schemas stored in the file:
+"""The Foxglove channels of a recording, read back with the protobuf schemas stored in the file:
 the cloud lands on the floor it sees, objects are their primitives, grasp arrows are blue (approach)
 and red (grasp) and end at the planned poses, and the arm's frames at the IK solution reach the plan's
 end-effector pose."""
@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers.protobuf_schema import decode
 from mcap.reader import make_reader
-from mcap_protobuf.decoder import DecoderFactory
 
 from msgs import (
     CameraIntrinsics,
@@ -39,10 +39,14 @@ def depth_of_floor(height_m: float = 1.0, seq: int = 0) -> DepthImage:
 
 
 def decoded(path):
+    """(topic, schema name, message) of every view channel's message, decoded with the channel's schema."""
     with open(path, "rb") as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        return [(ch.topic, schema.name, msg) for schema, ch, _, msg in reader.iter_decoded_messages(
-            topics=list(view_topics(NS).values()))]
+        reader = make_reader(f)
+        out = []
+        for schema, ch, msg in reader.iter_messages(topics=list(view_topics(NS).values())):
+            assert (ch.message_encoding, schema.encoding) == ("protobuf", "protobuf")
+            out.append((ch.topic, schema.name, decode(schema.name, schema.data, msg.data)))
+        return out
 
 
 def test_cloud_objects_and_camera_frame(tmp_path):
@@ -169,8 +173,6 @@ def test_a_point_cloud_is_decimated_and_moved_into_the_base_frame(tmp_path):
 
 
 def test_each_pick_outcome_is_a_log_line_info_when_held_warning_with_the_reason_when_not(tmp_path):
-    from foxglove_schemas_protobuf.Log_pb2 import Log
-
     from msgs.pick_outcome import PickOutcome
 
     held = PickOutcome(header=Header(sender="executor", seq=1), object="small_can", held=True, lifted=True,
@@ -184,6 +186,7 @@ def test_each_pick_outcome_is_a_log_line_info_when_held_warning_with_the_reason_
     logs = [(t, m) for t, s, m in decoded(path) if s == "foxglove.Log"]
     assert [t for t, _ in logs] == [f"{NS}/view/outcomes"] * 2
     (_, a), (_, b) = logs
+    Log = type(a)  # noqa: N806 - the message class of the file's schema, with its LogLevel values
     assert (a.level, a.message, a.name) == (Log.INFO, "held small_can: lifted 100 mm, slipped 0.5 mm in 2 s",
                                             "pick/physics")
     assert b.level == Log.WARNING and b.message == "small_can not held: no finger detected the object (the fingers " \
