@@ -1,0 +1,95 @@
+"""A 30-frame recording of the real pipeline (``glovebox launch --execute``, own port and namespace) exported with
+``glovebox export ros2`` as a process, then read back by two independent ROS 2 readers: rosbags' ``AnyReader``
+and the mcap library's ROS 2 decoder (``mcap-ros2-support``). Every topic is there, every message decodes, and
+each topic has one message per source message of the recording, which the export leaves as it was."""
+
+from __future__ import annotations
+
+import hashlib
+import subprocess
+import sys
+from collections import Counter
+
+import pytest
+from helpers.launch import REPO, Launch
+
+from recordings.mcap_reader import read_messages
+from recordings.ros2_export import ROS2_TOPICS
+from recordings.ros2_messages import typestore
+
+pytestmark = pytest.mark.integration
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory, model_path):
+    """(recording, bag directory, source messages per relative key, sha256 of the recording before the export)."""
+    tmp = tmp_path_factory.mktemp("ros2")
+    run = tmp / "run.mcap"
+    launch = Launch("--frames", "30", "--execute", "--record", str(run), model=model_path)
+    code = launch.finish(240)
+    assert code == 0, launch.text[-3000:]
+    ns = launch.namespace
+    source = Counter(m.key.removeprefix(f"{ns}/") for m in read_messages(run))
+    before = hashlib.sha256(run.read_bytes()).hexdigest()
+    bag = tmp / "bag"
+    done = subprocess.run([sys.executable, "-m", "nodes.cli.main", "export", "ros2", str(run), str(bag)], cwd=REPO,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    return run, bag, source, before
+
+
+def _expected_counts(source: Counter) -> dict[str, int]:
+    return {
+        "/joint_states": source["robot/joint_states"],
+        "/tf": source["robot/joint_states"],
+        "/robot_description": 1,
+        "/camera/depth/image_raw": source["camera/kinect/depth"],
+        "/camera/depth/camera_info": source["camera/kinect/depth"],
+        "/camera/depth/points": source["camera/kinect/depth"] + source["camera/kinect/points"],
+        "/glovebox/objects": source["perception/objects"],
+        "/glovebox/grasps": source["planner/plans"],
+        "/glovebox/trajectory": source["robot/trajectory"],
+    }
+
+
+def test_rosbags_reads_every_topic_and_message(exported):
+    from rosbags.highlevel import AnyReader
+
+    run, bag, source, before = exported
+    assert source["camera/kinect/depth"] == 30 and source["robot/trajectory"] >= 1 and source["planner/plans"] >= 1
+    counts: Counter = Counter()
+    with AnyReader([bag], default_typestore=typestore()) as reader:
+        assert {c.topic: c.msgtype for c in reader.connections} == ROS2_TOPICS
+        for connection, _, raw in reader.messages():
+            message = reader.deserialize(raw, connection.msgtype)
+            assert message.__msgtype__ == connection.msgtype
+            counts[connection.topic] += 1
+    expected = _expected_counts(source)
+    assert {t: counts[t] for t in expected} == expected
+    assert counts["/tf_static"] == 2  # the URDF's fixed frames, then with the camera's (it never moves)
+    assert hashlib.sha256(run.read_bytes()).hexdigest() == before
+
+
+def test_the_mcap_ros2_decoder_reads_the_bag(exported):
+    decoder = pytest.importorskip("mcap_ros2.decoder", reason="needs mcap-ros2-support (the test extra)")
+    from mcap.reader import make_reader
+
+    _, bag, source, _ = exported
+    counts: Counter = Counter()
+    with open(bag / "bag.mcap", "rb") as f:
+        reader = make_reader(f, decoder_factories=[decoder.DecoderFactory()])
+        assert reader.get_header().profile == "ros2"
+        summary = reader.get_summary()
+        assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+        assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
+        for schema, channel, _, message in reader.iter_decoded_messages():
+            assert schema.name == ROS2_TOPICS[channel.topic]
+            counts[channel.topic] += 1
+            if channel.topic == "/joint_states":
+                assert list(message.name)[:7] == ["joint_s", "joint_l", "joint_e", "joint_u", "joint_r", "joint_b",
+                                                  "joint_t"]
+            elif channel.topic == "/camera/depth/image_raw":
+                assert (message.encoding, message.width, message.height) == ("16UC1", 640, 480)
+                assert message.header.frame_id == "kinect_optical"
+    expected = _expected_counts(source)
+    assert {t: counts[t] for t in expected} == expected
