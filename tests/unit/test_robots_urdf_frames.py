@@ -52,6 +52,40 @@ def test_the_chained_tree_equals_pinocchio_forward_kinematics(q, frame):
     np.testing.assert_allclose(total[:3, :3], reference.rotation, atol=1e-12)
 
 
+def _tilted_arm(rng) -> str:
+    """A 4-joint URDF whose revolute joints have tilted origins and oblique axes (the SIA5D's have neither)."""
+    links = "".join(f'<link name="l{i}"/>' for i in range(6))
+    joints = []
+    for i in range(5):
+        xyz = " ".join(f"{v:.6f}" for v in rng.uniform(-0.3, 0.3, 3))
+        rpy = " ".join(f"{v:.6f}" for v in rng.uniform(-np.pi, np.pi, 3))
+        axis = " ".join(f"{v:.6f}" for v in rng.normal(size=3))
+        kind = "fixed" if i == 2 else ("prismatic" if i == 4 else "revolute")
+        limit = '<limit lower="-3" upper="3" effort="1" velocity="1"/>' if kind != "fixed" else ""
+        joints.append(f'<joint name="j{i}" type="{kind}"><parent link="l{i}"/><child link="l{i + 1}"/>'
+                      f'<origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{axis}"/>{limit}</joint>')
+    return f'<robot name="tilted">{links}{"".join(joints)}</robot>'
+
+
+def test_tilted_origins_and_oblique_axes_agree_with_pinocchio():
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        text = _tilted_arm(rng)
+        model = pin.buildModelFromXML(text)
+        data = model.createData()
+        q = rng.uniform(-2.0, 2.0, model.nq)
+        pin.forwardKinematics(model, data, q)
+        pin.updateFramePlacements(model, data)
+        joints = read_urdf_joints(text)
+        tree = fixed_transforms(joints) + moving_transforms(joints, {n: q[model.idx_qs[model.getJointId(n)]]
+                                                                     for n in ("j0", "j1", "j3", "j4")})
+        total, root = _chain(tree, "l5")
+        reference = data.oMf[model.getFrameId("l5")]
+        assert root == "l0"
+        np.testing.assert_allclose(total[:3, :3], reference.rotation, atol=1e-9)
+        np.testing.assert_allclose(total[:3, 3], reference.translation, atol=1e-9)
+
+
 def test_tool0_at_home_is_where_the_design_says():
     joints = read_urdf_joints(URDF_FILE.read_text())
     total, _ = _chain(fixed_transforms(joints) + moving_transforms(joints, dict.fromkeys(ARM_JOINTS, 0.0)), "tool0")
