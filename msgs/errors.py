@@ -14,12 +14,14 @@ domain-specific one stays next to the code that raises it and carries what it re
 - robots.ik_solver: ``InvalidRequest`` (bad input to IK; the IK checker answers reason ``invalid``).
 - robots.robot_state: ``InvalidRobotState`` (wrong joint count, NaN, outside the limits, unknown mode).
 - robots.robot_source: ``UnknownRobotSource`` (``name``: a robot source that is not one of ROBOT_SOURCES).
+- robots.urdf_frames: ``UrdfFrameError`` (a URDF that cannot be read, a moving joint without a value).
 - planner.motion.time_parameterisation: ``TrajectoryLimitsError`` (a path that cannot be timed within the
   limits).
 - planner.grasp_object: ``ObjectRefused`` (``reason``: the failed plan's reason).
 - recordings.mcap_writer: ``RecordingError``; recordings.replay: ``ReplayError``; recordings.key_filter:
   ``KeyFilterError``; recordings.check: ``NotRerunnable``; recordings.scene_loading: ``PlotError``;
   recordings.hash_chain: ``ChainError`` (a signing key or certificate that cannot be used for the chain).
+  recordings.ros2_export: ``Ros2ExportError`` (an export that cannot start: recording or output path).
 - perception.camera_sources.errors: ``CameraError`` and its ``CameraConfigError``, ``CameraFileError``,
   ``CameraDeviceError``, ``CameraFrameError``.
 - nodes: ``ServiceUnavailable``, ``RemoteError``, ``IKUnavailable`` (nodes.errors); nodes.runtime:
