@@ -14,8 +14,8 @@ import pytest
 from helpers.launch import REPO, Launch
 
 from recordings.mcap_reader import read_messages
-from recordings.ros2_export import ROS2_TOPICS
 from recordings.ros2_messages import typestore
+from recordings.ros2_topics import ROS2_TOPICS
 
 pytestmark = pytest.mark.integration
 

@@ -15,8 +15,9 @@ from msgs import CameraIntrinsics, DepthImage, DetectedObject, GraspPlan, Header
 from msgs.robot import GripperState, JointState, JointTrajectory, TrajectoryPoint
 from nodes.cli.main import main as glovebox
 from recordings.mcap_writer import McapRecordWriter
-from recordings.ros2_export import ROS2_TOPICS, export_ros2
+from recordings.ros2_export import export_ros2
 from recordings.ros2_messages import typestore
+from recordings.ros2_topics import ROS2_TOPICS, Ros2Translation
 from robots.robot_model import ARM_JOINTS, URDF_FILE
 
 NS = "ex"
@@ -164,3 +165,20 @@ def test_an_empty_output_directory_is_used(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "/glovebox/trajectory" in out and "jazzy" in out
     assert sorted(p.name for p in (tmp_path / "bag").iterdir()) == ["bag.mcap", "metadata.yaml"]
+
+
+def test_the_translation_a_live_node_would_use_keeps_state_only_from_messages_it_converted():
+    translation = Ros2Translation(URDF_FILE.read_text(encoding="utf-8"), ["kinect"])
+    assert [topic for topic, _ in translation.start(T0)] == ["/robot_description", "/tf_static"]
+    assert translation.translate("status/camera", b"\x80") == []  # a key it does not translate
+    first = translation.translate("camera/kinect/depth", encode(_depth(0, T0)))
+    assert [topic for topic, _ in first] == ["/tf_static", "/camera/depth/image_raw", "/camera/depth/camera_info",
+                                            "/camera/depth/points"]
+    broken = _depth(1, T0, x=0.9)
+    broken = DepthImage(header=broken.header, camera_id="kinect", intrinsics=CameraIntrinsics(width=3, height=3),
+                        camera_pose=broken.camera_pose, depth=broken.depth)  # 16 × 12 pixels, 3 × 3 intrinsics
+    with pytest.raises(ValueError, match="intrinsics"):
+        translation.translate("camera/kinect/depth", encode(broken))
+    # the refused frame's new pose was not taken: the next frame at the old pose adds no /tf_static
+    assert [topic for topic, _ in translation.translate("camera/kinect/depth", encode(_depth(2, T0)))][0] == \
+        "/camera/depth/image_raw"
