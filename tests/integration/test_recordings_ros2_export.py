@@ -71,8 +71,8 @@ def test_rosbags_reads_every_topic_and_message(exported):
 
 
 def test_the_mcap_ros2_decoder_reads_the_bag(exported):
-    decoder = pytest.importorskip("mcap_ros2.decoder", reason="needs mcap-ros2-support (the test extra)")
     from mcap.reader import make_reader
+    from mcap_ros2 import decoder
 
     _, bag, source, _ = exported
     counts: Counter = Counter()
