@@ -80,9 +80,10 @@ def finger_boxes(mode: str) -> list[FingerBox]:
     raise UnknownGripperMode(mode)
 
 
-def pinch_closure_angle_rad(width_m: float) -> float:
+def pinch_closure_angle_rad(width_m: float, knuckle_m: float = KNUCKLE_Z_M) -> float:
     """The angle θ (rad) each finger has turned about its knuckle when the inner edges of the fingertips (A's
-    and B/C's, on opposite sides of the approach axis) are ``width_m`` apart across the closing direction.
+    and B/C's, on opposite sides of the approach axis) are ``width_m`` apart across the closing direction;
+    ``knuckle_m``: the knuckles' distance Z from the axis (scissor's B and C: 0.035 m across y).
 
     The inner tip edge of a straight finger of length L and thickness t, knuckle at distance Z from the axis,
     is at z(θ) = −Z + L·sin θ + (t/2)·cos θ from the axis (towards the other finger) and x(θ) = L·cos θ −
@@ -93,7 +94,7 @@ def pinch_closure_angle_rad(width_m: float) -> float:
         raise GloveboxError(f"pinch width {width_m!r} m: must be a finite width ≥ 0 m")
     half_t = FINGER_THICKNESS_M / 2
     r = math.hypot(FINGER_LENGTH_M, half_t)
-    s = max(min((_Z - width_m / 2) / r, 1.0), -1.0)
+    s = max(min((knuckle_m - width_m / 2) / r, 1.0), -1.0)
     return max(math.asin(s) - math.atan2(half_t, FINGER_LENGTH_M), 0.0)
 
 

@@ -2,18 +2,20 @@
 (the joints follow the trajectory, linear between its points), closes the gripper during the ``close`` segment,
 carries the object once the gripper has closed on it, and abandons the trajectory at once on a stop.
 
-The contract's behaviour, which any other source (the MuJoCo robot of issue 12, a real SIA5D driver) keeps:
+The contract's behaviour, which any other source (the MuJoCo robot, a real SIA5D driver) keeps:
 
 - ``execute(trajectory)`` refuses at once, with an ``ExecutionResult`` saying why, a trajectory that is malformed,
   outside the joint limits or faster than the URDF's velocity limits (robots/trajectory_validation.py), one whose
   first point is not where the arm is (``not_at_start``, 1e-3 rad) and any while another runs (``busy``); else it
   accepts (None) and the motion starts;
-- ``step(dt_s)`` advances the clock; it returns the ``ExecutionResult`` when the trajectory ends (``ok``);
+- ``step(dt_s)`` advances the clock; it returns the ``ExecutionResult`` when the trajectory ends (``ok``; when the
+  close held nothing, its ``detail`` says why);
 - ``stop()`` abandons the running trajectory where the arm is (``stopped``);
 - ``joint_state()``, ``gripper_state()``: what to publish (≥ 50 Hz).
 
-Carrying: when the ``close`` segment ends, the object the trajectory names is held if it is in ``objects`` (name →
-base-centre pose) within ``GRASP_REACH_M`` of the TCP; from then on its pose rides rigidly with the TCP.
+Carrying: when the ``close`` segment ends, the object the trajectory names (in ``objects``: name → base-centre pose)
+is held when robots/kinematic_hold.py says the closing fingers hold its catalog solid there; from then on its pose
+rides rigidly with the TCP.
 """
 
 from __future__ import annotations
@@ -24,13 +26,11 @@ import pinocchio as pin
 from msgs.geometry import Pose
 from msgs.robot import ExecutionResult, GripperCommand, GripperState, JointState, JointTrajectory
 from robots.geometry import quaternion_from_rotation, rotation_from_quaternion
+from robots.kinematic_hold import catalog_solid, kinematic_hold
 from robots.robot_model import ARM_JOINTS, fk_frame
 from robots.robot_state import RobotState, load_home
 from robots.trajectory_follower import TrajectoryFollower, gripper_command_refusal
 
-GRASP_REACH_M = 0.2
-"""A closing gripper takes the named object when its base centre is this close to the TCP (a kinematic stand-in for
-contact; the physics robot decides by contact)."""
 CLOSED_OPENING = 0.0
 SENDER = "sim_robot"
 
@@ -62,6 +62,8 @@ class SimulatedArm(TrajectoryFollower):
         self.gripper_close_s = gripper_close_s
         self._held_in_tcp: pin.SE3 | None = None
         self._gripper_target = self.opening
+        self._not_held = ""
+        # why the running trajectory's close held nothing ("" when it held its object): the result's detail
 
     # --- what it is doing --------------------------------------------------------------------------------------
     @property
@@ -75,6 +77,7 @@ class SimulatedArm(TrajectoryFollower):
         refusal = self._refusal(trajectory, stamp_ns)
         if refusal is None:
             self._begin(trajectory)
+            self._not_held = ""
         return refusal
 
     def step(self, dt_s: float, stamp_ns: int = 0) -> ExecutionResult | None:
@@ -99,7 +102,7 @@ class SimulatedArm(TrajectoryFollower):
                 self._take(self._trajectory.object)
         self._carry()
         if self._done():
-            result = self._result(self._trajectory, True, "ok", stamp_ns=stamp_ns)
+            result = self._result(self._trajectory, True, "ok", self._not_held, stamp_ns)
             self._trajectory = None
             return result
         return None
@@ -147,13 +150,22 @@ class SimulatedArm(TrajectoryFollower):
         self.opening += float(np.clip(delta, -rate, rate))
 
     def _take(self, name: str) -> None:
-        if not name or self.held or name not in self.objects:
+        if not name or self.held:
+            return
+        if name not in self.objects:
+            self._not_held = f"the gripper closed on nothing: there is no {name} in this world"
+            return
+        solid = catalog_solid(name)
+        if solid is None:
+            self._not_held = f"the gripper closed on nothing: {name} is not in the catalog (no solid to hold)"
             return
         tcp = fk_frame(self.q)
-        pose = _se3(self.objects[name])
-        if np.linalg.norm(pose.translation - tcp.translation) <= GRASP_REACH_M:
-            self.held = name
-            self._held_in_tcp = tcp.actInv(pose)
+        verdict = kinematic_hold(solid, self.objects[name], tcp.translation, tcp.rotation, self.mode)
+        if not verdict.held:
+            self._not_held = f"holds nothing: {verdict.reason}"
+            return
+        self.held = name
+        self._held_in_tcp = tcp.actInv(_se3(self.objects[name]))
 
     def _carry(self) -> None:
         if self.held and self._held_in_tcp is not None:
