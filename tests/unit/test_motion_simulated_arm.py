@@ -1,6 +1,7 @@
 """The kinematic simulated robot behind the robot contract: it follows a planned pick, closes and carries the
 object, stops at once, and refuses bad trajectories (NaN, wrong joint count, a jump beyond the velocity limits, a
-start elsewhere, a second one while busy) with the reason."""
+start elsewhere, a second one while busy) with the reason; it holds what its fingers close on (the broom a 0.2 m
+reach from the TCP missed), carries it rigidly with the TCP, and says why when a close holds nothing."""
 
 import msgspec
 import numpy as np
@@ -13,8 +14,9 @@ from planner.grasp_planner import plan_grasp
 from planner.grasp_requests import catalog_object, grasp_request
 from planner.motion.pick_motion import PickMotionPlanner, pick_scene
 from planner.motion.trajectory import positions, segment
+from robots.geometry import rotation_from_quaternion
 from robots.ik_checker import InProcessIKChecker
-from robots.robot_model import ARM_JOINTS
+from robots.robot_model import ARM_JOINTS, fk_frame
 from robots.robot_state import load_home
 from robots.simulated_arm import SimulatedArm
 
@@ -109,3 +111,53 @@ def test_refuses_bad_trajectories(pick):
     assert not arm.busy and np.allclose(arm.q, home)  # nothing moved
     assert arm.execute(trajectory) is None
     assert arm.execute(trajectory).reason == "busy"
+
+
+def _run(arm, trajectory, on_step=None):
+    assert arm.execute(trajectory) is None
+    result, steps = None, 0
+    while result is None:
+        result = arm.step(DT)
+        steps += 1
+        if on_step is not None:
+            on_step(arm)
+        assert steps < 10_000
+    return result
+
+
+def test_the_broom_a_reach_of_0_2_m_missed_is_held_and_rides_rigidly_with_the_tcp():
+    checker = InProcessIKChecker()
+    request = grasp_request(catalog_object("broom", 0.30, 0.19))
+    plan = plan_grasp(request, checker)
+    obstacles, target, parts = pick_scene(plan, request.obstacles)
+    motion = PickMotionPlanner(world=checker.world, solver=checker.solver).plan(load_home(), plan, obstacles, target,
+                                                                               parts)
+    assert motion.ok, motion.detail
+    arm = SimulatedArm(objects={"broom": Pose(plan.detected.position)})
+    in_tcp = []
+
+    def record(a):
+        if a.held:  # the broom's pose in the TCP frame while carried
+            tcp = fk_frame(a.q)
+            pose = a.objects["broom"]
+            in_tcp.append(np.concatenate([tcp.rotation.T @ (np.array(pose.position) - tcp.translation),
+                                          (tcp.rotation.T @ rotation_from_quaternion(pose.orientation)).ravel()]))
+
+    result = _run(arm, motion.trajectory, record)
+    assert result.success and result.held == "broom" and result.detail == ""
+    assert arm.gripper_state().held == "broom" and arm.gripper_state().held_pose == arm.objects["broom"]
+    assert len(in_tcp) > 100 and np.abs(np.array(in_tcp) - in_tcp[0]).max() < 1e-9
+    assert arm.objects["broom"].position[2] >= 0.099  # lifted 10 cm with the hand
+
+
+def test_a_close_beside_the_object_holds_nothing_and_the_result_says_why(pick):
+    plan, trajectory = pick
+    x, y, z = plan.detected.position
+    arm = SimulatedArm(objects={"small_can": Pose((x + 0.15, y - 0.15, z))})
+    result = _run(arm, trajectory)
+    assert result.success and result.reason == "ok" and result.held == "" and arm.gripper_state().held == ""
+    assert result.detail.startswith("holds nothing: the fingers closed ") and result.detail.endswith(
+        " cm beside small_can"), result.detail
+    assert arm.objects["small_can"].position == (x + 0.15, y - 0.15, z)  # left where it stands
+    empty = SimulatedArm(objects={})
+    assert _run(empty, trajectory).detail == "the gripper closed on nothing: there is no small_can in this world"
