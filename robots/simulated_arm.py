@@ -153,11 +153,11 @@ class SimulatedArm(TrajectoryFollower):
         if not name or self.held:
             return
         if name not in self.objects:
-            self._not_held = f"the gripper closed on nothing: there is no {name} in this world"
+            self._not_held = f"holds nothing: there is no {name} in this world"
             return
         solid = catalog_solid(name)
         if solid is None:
-            self._not_held = f"the gripper closed on nothing: {name} is not in the catalog (no solid to hold)"
+            self._not_held = f"holds nothing: {name} is not in the catalog (no solid to hold)"
             return
         tcp = fk_frame(self.q)
         verdict = kinematic_hold(solid, self.objects[name], tcp.translation, tcp.rotation, self.mode)

@@ -1,7 +1,7 @@
 """The kinematic simulated robot behind the robot contract: it follows a planned pick, closes and carries the
 object, stops at once, and refuses bad trajectories (NaN, wrong joint count, a jump beyond the velocity limits, a
-start elsewhere, a second one while busy) with the reason; it holds what its fingers close on (the broom a 0.2 m
-reach from the TCP missed), carries it rigidly with the TCP, and says why when a close holds nothing."""
+start elsewhere, a second one while busy) with the reason; it holds what its fingers close on (the broom, its base
+centre 0.2 m below the TCP), carries it rigidly with the TCP, and says why when a close holds nothing."""
 
 import msgspec
 import numpy as np
@@ -125,7 +125,7 @@ def _run(arm, trajectory, on_step=None):
     return result
 
 
-def test_the_broom_a_reach_of_0_2_m_missed_is_held_and_rides_rigidly_with_the_tcp():
+def test_the_broom_0_2_m_below_the_tcp_is_held_and_rides_rigidly_with_the_tcp():
     checker = InProcessIKChecker()
     request = grasp_request(catalog_object("broom", 0.30, 0.19))
     plan = plan_grasp(request, checker)
@@ -160,4 +160,4 @@ def test_a_close_beside_the_object_holds_nothing_and_the_result_says_why(pick):
         " cm beside small_can"), result.detail
     assert arm.objects["small_can"].position == (x + 0.15, y - 0.15, z)  # left where it stands
     empty = SimulatedArm(objects={})
-    assert _run(empty, trajectory).detail == "the gripper closed on nothing: there is no small_can in this world"
+    assert _run(empty, trajectory).detail == "holds nothing: there is no small_can in this world"

@@ -44,7 +44,7 @@ def can_pinch(checker):
     return obj, pose, p, r, mode
 
 
-def test_the_broom_wrap_where_a_reach_of_0_2_m_missed_it_is_held_by_every_finger(checker):
+def test_the_broom_wrap_is_held_by_every_finger(checker):
     obj, pose, p, r, mode, strategy = _grasp(checker, "broom", 0.30, 0.19)
     assert (strategy, mode) == ("cylinder_side", "basic")
     verdict = kinematic_hold(obj, pose, p, r, mode)
