@@ -20,6 +20,7 @@ import math
 import msgspec
 import numpy as np
 
+from msgs.errors import GloveboxError
 from msgs.geometry import Pose
 from robots.catalog import Catalog, CatalogObject, Part, default_catalog
 from robots.geometry import rotation_from_quaternion
@@ -95,7 +96,7 @@ def _part_distance(part: Part, p: np.ndarray) -> np.ndarray:
     if part.shape == "hcylinder":  # axis along the object's x
         cx, cy, cz = part.center
         return _rect(np.hypot(y - cy, z - cz), x - cx, -part.radius, part.radius, -part.length / 2, part.length / 2)
-    raise ValueError(f"part shape {part.shape!r} has no solid")
+    raise GloveboxError(f"part shape {part.shape!r} has no solid")
 
 
 def solid_distance(obj: CatalogObject, p: np.ndarray) -> np.ndarray:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from msgs.errors import GloveboxError
 from msgs.geometry import Pose
 from msgs.robot import ExecutionResult, GripperCommand, GripperState, JointState, JointTrajectory
 from robots.geometry import quaternion_from_rotation, rotation_from_quaternion
@@ -160,7 +161,11 @@ class SimulatedArm(TrajectoryFollower):
             self._not_held = f"holds nothing: {name} is not in the catalog (no solid to hold)"
             return
         tcp = fk_frame(self.q)
-        verdict = kinematic_hold(solid, self.objects[name], tcp.translation, tcp.rotation, self.mode)
+        try:
+            verdict = kinematic_hold(solid, self.objects[name], tcp.translation, tcp.rotation, self.mode)
+        except GloveboxError as exc:  # a solid or mode the rule cannot judge: the arm runs on, holding nothing
+            self._not_held = f"holds nothing: {exc}"
+            return
         if not verdict.held:
             self._not_held = f"holds nothing: {verdict.reason}"
             return
