@@ -51,214 +51,297 @@ class ConsoleParams(NodeParams):
 PARAMS = ConsoleParams
 
 
-def main_loop(node: Node, params: ConsoleParams) -> None:
+def arm_points(q):
+    """The base origin and each link origin of the arm at joints ``q`` (radians), base_link metres: (L+1, 3)."""
     import numpy as np
 
-    from msgs.camera import DepthImage
-    from msgs.grasp import GraspPlan
-    from msgs.header import Header
-    from msgs.objects import ObjectList
-    from msgs.operator import Approval, PlanCommand, PlanRejection, Proposal, ProposalList, ProposalListRequest
-    from msgs.pick_outcome import PickOutcome
-    from msgs.robot import ExecutionResult, JointState, JointTrajectory
-    from nodes.clients.operator_client import OperatorClient, OperatorRefused
-    from nodes.console_page import ConsolePage, ConsoleView
-    from recordings.foxglove_view import ARM_LINKS, depth_to_base_points
-    from robots.robot_state import load_home
+    from recordings.foxglove_view import ARM_LINKS
+    from robots.robot_model import fk_frame
 
-    cfg = node.cfg
-    view = ConsoleView(policy=params.approval)
-    lock = threading.Lock()
-    durations: dict[str, float] = {}
-    reported: set[str] = set()  # trajectories the executor has reported on (its word is the last on them)
-    last_frame = {"seq": 0, "stamp_ns": 0}
-    last_cloud = [0.0]
-    list_due = threading.Event()
-    client = OperatorClient(node.ns, session=node.session, by=params.by, timeout_s=2.0)
+    q = np.asarray(q, dtype=float)
+    points = np.array([fk_frame(q, link).translation for link in ARM_LINKS], dtype=np.float32)
+    return np.vstack([np.zeros((1, 3), np.float32), points])
 
-    def bump(part: str) -> None:
-        setattr(view, f"{part}_version", getattr(view, f"{part}_version") + 1)
 
-    def on_objects(objects: ObjectList) -> None:
-        with lock:
-            view.objects = list(objects.objects)
-            last_frame.update(seq=objects.header.seq, stamp_ns=objects.header.stamp_ns)
-            bump("objects")
+def say(text: str) -> str:
+    """A button's outcome, printed (the launch log holds it) and returned (the page shows it)."""
+    print(f"console: {text}", flush=True)
+    return text
 
-    def on_plan(plan: GraspPlan) -> None:
+
+class Console:
+    """The console node: the page's view of the pipeline, one method per input, button and timer. ``lock`` guards
+    ``view`` and the bookkeeping below; handlers run on Zenoh's threads, ``render`` on the node's."""
+
+    def __init__(self, node: Node, params: ConsoleParams) -> None:
+        from nodes.clients.operator_client import OperatorClient
+        from nodes.console_page import ConsoleView
+
+        self.node, self.params = node, params
+        self.view = ConsoleView(policy=params.approval)
+        self.lock = threading.Lock()
+        self.durations: dict[str, float] = {}
+        """Seconds each trajectory sent lasts, by id (for the progress)."""
+        self.reported: set[str] = set()
+        """Trajectories the executor has reported on (its word is the last on them)."""
+        self.frame_seq, self.frame_stamp_ns = 0, 0
+        """The latest perception frame's sequence number and stamp (ns; 0 before the first)."""
+        self.cloud_at = 0.0
+        """When (monotonic s) the last depth cloud was taken."""
+        self.list_due = threading.Event()
+        """Set when the proposals list may have changed: it is asked for at once."""
+        self.client = OperatorClient(node.ns, session=node.session, by=params.by, timeout_s=2.0)
+        self.page = None
+
+    def wire(self) -> None:
+        """Subscribe each input port the pipeline file maps to its method."""
+        from msgs.camera import DepthImage
+        from msgs.grasp import GraspPlan
+        from msgs.objects import ObjectList
+        from msgs.operator import Approval, PlanRejection, Proposal
+        from msgs.pick_outcome import PickOutcome
+        from msgs.robot import ExecutionResult, JointState, JointTrajectory
+
+        node, cfg = self.node, self.node.cfg
+        subscriptions = (("objects", ObjectList, self.on_objects, True), ("plans", GraspPlan, self.on_plan, False),
+                         ("depth", DepthImage, self.on_depth, True), ("joint_states", JointState, self.on_joints, True),
+                         ("trajectory", JointTrajectory, self.on_trajectory, False),
+                         ("robot_results", ExecutionResult, self.on_robot_result, False),
+                         ("outcomes", PickOutcome, self.on_outcome, False))
+        for port, kind, handler, latest in subscriptions:
+            if cfg.has_input(port):
+                node.subscribe(cfg.input_key(port), kind, handler, latest_only=latest)
+        for port, kind in (("proposals", Proposal), ("approvals", Approval), ("rejections", PlanRejection)):
+            if cfg.has_input(port):
+                node.subscribe(cfg.input_key(port), kind, self.on_list_change)
+        if cfg.has_input("results"):
+            node.subscribe_raw(cfg.input_key("results"), self.on_report)
+
+    # -- inputs ----------------------------------------------------------------------------------
+
+    def on_objects(self, objects) -> None:
+        """Port ``objects``: the objects shown, and the frame the heartbeat line names."""
+        with self.lock:
+            self.view.objects = list(objects.objects)
+            self.frame_seq, self.frame_stamp_ns = objects.header.seq, objects.header.stamp_ns
+            self.view.objects_version += 1
+
+    def on_plan(self, plan) -> None:
+        """Port ``plans``: the latest plan of each object, by its detected label."""
         label = plan.detected.label if plan.detected is not None else plan.object
-        with lock:
-            view.plans[label] = plan
-            bump("objects")
+        with self.lock:
+            self.view.plans[label] = plan
+            self.view.objects_version += 1
 
-    def on_depth(depth: DepthImage) -> None:
+    def on_depth(self, depth) -> None:
+        """Port ``depth``: at most one cloud per ``cloud_period_s``, every ``cloud_stride_px``-th pixel, base_link
+        metres."""
+        from recordings.foxglove_view import depth_to_base_points
+
         now = time.monotonic()
-        if now - last_cloud[0] < params.cloud_period_s:
+        if now - self.cloud_at < self.params.cloud_period_s:
             return
-        last_cloud[0] = now
-        points = depth_to_base_points(depth, params.cloud_stride_px)
-        with lock:
-            view.cloud = points
-            bump("cloud")
+        self.cloud_at = now
+        points = depth_to_base_points(depth, self.params.cloud_stride_px)
+        with self.lock:
+            self.view.cloud = points
+            self.view.cloud_version += 1
 
-    def arm_points(q) -> np.ndarray:
-        """The base origin and each link origin of the arm at joints ``q`` (radians), base_link metres."""
-        from robots.robot_model import fk_frame
-
-        q = np.asarray(q, dtype=float)
-        points = np.array([fk_frame(q, link).translation for link in ARM_LINKS], dtype=np.float32)
-        return np.vstack([np.zeros((1, 3), np.float32), points])
-
-    def on_joints(state: JointState) -> None:
+    def on_joints(self, state) -> None:
+        """Port ``joint_states``: the arm drawn at them, and the running trajectory's progress (t of its duration)."""
         if len(state.position) != 7:
             return
         points = arm_points(state.position)
-        with lock:
+        with self.lock:
+            view = self.view
             view.arm_points = points
             view.arm_label = "arm"
-            bump("arm")
+            view.arm_version += 1
             if state.trajectory_id:
-                total = durations.get(state.trajectory_id, 0.0)
+                total = self.durations.get(state.trajectory_id, 0.0)
                 view.progress_pct = min(100.0, 100.0 * state.t / total) if total > 0 else 0.0
                 view.execution = f"running {state.trajectory_id}: {state.t:.1f} s" + (
                     f" of {total:.1f} s" if total > 0 else "")
-                bump("execution")
+                view.execution_version += 1
 
-    def on_trajectory(trajectory: JointTrajectory) -> None:
-        with lock:
-            durations[trajectory.id] = trajectory.points[-1].t if trajectory.points else 0.0
-            view.execution = f"trajectory {trajectory.id} for {trajectory.object or '?'} sent"
-            view.progress_pct = 0.0
-            bump("execution")
+    def on_trajectory(self, trajectory) -> None:
+        """Port ``trajectory``: a trajectory sent, and its duration (seconds) for the progress."""
+        with self.lock:
+            self.durations[trajectory.id] = trajectory.points[-1].t if trajectory.points else 0.0
+            self.view.execution = f"trajectory {trajectory.id} for {trajectory.object or '?'} sent"
+            self.view.progress_pct = 0.0
+            self.view.execution_version += 1
 
-    def on_robot_result(result: ExecutionResult) -> None:
-        with lock:
-            if result.trajectory_id in reported:  # the executor's report (which follows it) came first: it stays
+    def on_robot_result(self, result) -> None:
+        """Port ``robot_results``: the robot's result, unless the executor's report on it came first."""
+        with self.lock:
+            if result.trajectory_id in self.reported:
                 return
+            view = self.view
             view.execution = (f"robot: {result.trajectory_id} {result.reason}"
                               f"{': ' + result.detail if result.detail else ''} after {result.duration_s:.1f} s")
             view.progress_pct = 100.0 if result.success else view.progress_pct
-            bump("execution")
+            view.execution_version += 1
 
-    def on_report(_key: str, payload: bytes, _sample, _received_ns: int) -> None:
+    def on_report(self, _key: str, payload: bytes, _sample, _received_ns: int) -> None:
+        """Port ``results``: the executor's report, decoded field by field (no schema of the executor's needed);
+        undecodable payloads are counted as ``rejected``."""
         try:
             report = msgspec.msgpack.decode(payload)
         except msgspec.DecodeError:
-            node.count("rejected")
+            self.node.count("rejected")
             return
         if not isinstance(report, dict):
             return
         what = "picked" if report.get("success") else str(report.get("reason", "?"))
         detail = report.get("detail") or ""
         total = (report.get("timing_ms") or {}).get("total")
-        with lock:
+        with self.lock:
             if report.get("trajectory_id"):
-                reported.add(str(report["trajectory_id"]))
-            view.execution = (f"{report.get('object') or '?'}: {what}{': ' + detail if detail else ''}"
-                              + (f", {total / 1000:.1f} s" if isinstance(total, int | float) else ""))
-            bump("execution")
+                self.reported.add(str(report["trajectory_id"]))
+            self.view.execution = (f"{report.get('object') or '?'}: {what}{': ' + detail if detail else ''}"
+                                   + (f", {total / 1000:.1f} s" if isinstance(total, int | float) else ""))
+            self.view.execution_version += 1
 
-    def on_outcome(outcome: PickOutcome) -> None:
-        with lock:
-            view.outcome = f"outcome: {outcome.summary()}"
-            bump("execution")
+    def on_outcome(self, outcome) -> None:
+        """Port ``outcomes``: the last pick's outcome after the hold."""
+        with self.lock:
+            self.view.outcome = f"outcome: {outcome.summary()}"
+            self.view.execution_version += 1
 
-    def refresh_list() -> None:
+    def on_list_change(self, _message) -> None:
+        """Ports ``proposals``, ``approvals``, ``rejections``: the proposals list is asked for again at once."""
+        self.list_due.set()
+
+    # -- queries ---------------------------------------------------------------------------------
+
+    def refresh_list(self) -> None:
+        """Ask the proposals service (call ``list``) for the list and the policy; without an answer the list stays."""
+        from msgs.header import Header
+        from msgs.operator import ProposalList, ProposalListRequest
+
         try:
-            answer = node.call(cfg.call_key("list"), ProposalListRequest(header=Header()), ProposalList, 2.0)
+            answer = self.node.call(self.node.cfg.call_key("list"), ProposalListRequest(header=Header()),
+                                    ProposalList, 2.0)
         except Exception as exc:  # no operator node (yet): the list stays as it was, the page keeps running
-            node.log.debug("proposals service: %s", exc)
+            self.node.log.debug("proposals service: %s", exc)
             return
-        with lock:
-            view.proposals = list(answer.proposals)
-            view.policy = answer.policy
-            bump("proposals")
+        with self.lock:
+            self.view.proposals = list(answer.proposals)
+            self.view.policy = answer.policy
+            self.view.proposals_version += 1
 
-    def say(text: str) -> str:
-        print(f"console: {text}", flush=True)
-        return text
+    def list_loop(self) -> None:
+        """The proposals thread: the list every ``list_period_s``, and at once after a change."""
+        while not self.node.stopping.is_set():
+            self.refresh_list()
+            self.list_due.wait(self.params.list_period_s)
+            self.list_due.clear()
+            time.sleep(0.05)  # let the operator node take the message before asking again
 
-    def plan_object(label: str) -> str:
+    # -- buttons ---------------------------------------------------------------------------------
+
+    def plan_object(self, label: str) -> str:
+        """Plan: a PlanCommand for ``label`` on port ``plan``."""
+        from msgs.operator import PlanCommand
+
         if not label:
             return say("choose an object to plan")
-        node.publish(cfg.output_key("plan"), PlanCommand(header=node.header(), object=label, by=params.by))
+        node = self.node
+        node.publish(node.cfg.output_key("plan"), PlanCommand(header=node.header(), object=label, by=self.params.by))
         return say(f"asked to plan {label}")
 
-    def approve(plan_id: str) -> str:
+    def approve(self, plan_id: str) -> str:
+        """Approve: an Approval on port ``approvals``, unless the proposals service says the plan is unknown or
+        blocked (the refusal is said instead)."""
+        from msgs.operator import Approval
+        from nodes.clients.operator_client import OperatorRefused
+
         if not plan_id:
             return say("no proposal chosen")
         try:
-            e = client.entry(plan_id)
+            e = self.client.entry(plan_id)
             if e.blocker:
                 raise OperatorRefused(plan_id, e.blocker)
         except OperatorRefused as exc:
             return say(f"refused: {exc}")
-        node.publish(cfg.output_key("approvals"), Approval(header=node.header(), plan_id=plan_id, by=params.by))
-        list_due.set()
-        return say(f"approved {plan_id} as {params.by}")
+        node, by = self.node, self.params.by
+        node.publish(node.cfg.output_key("approvals"), Approval(header=node.header(), plan_id=plan_id, by=by))
+        self.list_due.set()
+        return say(f"approved {plan_id} as {by}")
 
-    def reject(plan_id: str) -> str:
+    def reject(self, plan_id: str) -> str:
+        """Reject: a PlanRejection on port ``rejections``, unless the proposals service does not know the plan."""
+        from msgs.operator import PlanRejection
+        from nodes.clients.operator_client import OperatorRefused
+
         if not plan_id:
             return say("no proposal chosen")
         try:
-            client.entry(plan_id)
+            self.client.entry(plan_id)
         except OperatorRefused as exc:
             return say(f"refused: {exc}")
-        node.publish(cfg.output_key("rejections"), PlanRejection(header=node.header(), plan_id=plan_id, by=params.by,
-                                                                  why="rejected on the console"))
-        list_due.set()
-        return say(f"rejected {plan_id} as {params.by}")
+        node, by = self.node, self.params.by
+        node.publish(node.cfg.output_key("rejections"), PlanRejection(header=node.header(), plan_id=plan_id, by=by,
+                                                                       why="rejected on the console"))
+        self.list_due.set()
+        return say(f"rejected {plan_id} as {by}")
 
-    def stop() -> str:
+    def stop(self) -> str:
+        """Stop: a StopCommand on port ``stop``."""
         from msgs.robot import StopCommand
 
-        node.publish(cfg.output_key("stop"), StopCommand(header=node.header(), by=params.by, why="console stop"))
-        return say(f"stop sent as {params.by}")
+        node, by = self.node, self.params.by
+        node.publish(node.cfg.output_key("stop"), StopCommand(header=node.header(), by=by, why="console stop"))
+        return say(f"stop sent as {by}")
 
-    subscriptions = (("objects", ObjectList, on_objects, True), ("plans", GraspPlan, on_plan, False),
-                     ("depth", DepthImage, on_depth, True), ("joint_states", JointState, on_joints, True),
-                     ("trajectory", JointTrajectory, on_trajectory, False),
-                     ("robot_results", ExecutionResult, on_robot_result, False),
-                     ("outcomes", PickOutcome, on_outcome, False))
-    for port, kind, handler, latest in subscriptions:
-        if cfg.has_input(port):
-            node.subscribe(cfg.input_key(port), kind, handler, latest_only=latest)
-    for port, kind in (("proposals", Proposal), ("approvals", Approval), ("rejections", PlanRejection)):
-        if cfg.has_input(port):
-            node.subscribe(cfg.input_key(port), kind, lambda _m: list_due.set())
-    if cfg.has_input("results"):
-        node.subscribe_raw(cfg.input_key("results"), on_report)
+    # -- the page --------------------------------------------------------------------------------
 
-    if view.arm_points is None:  # until a robot speaks: the home posture, said as such
-        view.arm_points, view.arm_label = arm_points(load_home().q), "arm at home (no joint states yet)"
-        bump("arm")
-    page = ConsolePage(params.host, params.port, on_plan=plan_object, on_approve=approve, on_reject=reject,
-                       on_stop=stop, title=f"glovebox {node.ns}")
-    address = f"http://{params.host}:{page.port}/"
-    node.log.info("operator console on %s", address)
-    print(f"operator console on {address}", flush=True)
+    def open_page(self) -> None:
+        """The arm at home until a robot speaks, then the page's server; its address is logged and printed."""
+        from nodes.console_page import ConsolePage
+        from robots.robot_state import load_home
 
-    def list_loop() -> None:
-        while not node.stopping.is_set():
-            refresh_list()
-            list_due.wait(params.list_period_s)
-            list_due.clear()
-            time.sleep(0.05)  # let the operator node take the message before asking again
+        with self.lock:
+            if self.view.arm_points is None:  # until a robot speaks: the home posture, said as such
+                self.view.arm_points = arm_points(load_home().q)
+                self.view.arm_label = "arm at home (no joint states yet)"
+                self.view.arm_version += 1
+        params = self.params
+        self.page = ConsolePage(params.host, params.port, on_plan=self.plan_object, on_approve=self.approve,
+                                on_reject=self.reject, on_stop=self.stop, title=f"glovebox {self.node.ns}")
+        address = f"http://{params.host}:{self.page.port}/"
+        self.node.log.info("operator console on %s", address)
+        print(f"operator console on {address}", flush=True)
 
-    threading.Thread(target=list_loop, name="proposals", daemon=True).start()
-    node.ready()
-    period = 1.0 / params.update_hz
-    try:
-        while not node.wait(period):
-            with lock:
-                age_ms = (time.time_ns() - last_frame["stamp_ns"]) / 1e6 if last_frame["stamp_ns"] else None
-                view.frame = (f"perception frame #{last_frame['seq']}, {age_ms:.0f} ms ago" if age_ms is not None
-                              else "waiting for the first perception frame")
-                updated = page.render(view)
-            node.count("page_updates", 1 if updated else 0)
-            node.count("renders")
-    finally:
-        page.close()
+    def render(self) -> None:
+        """The timer (``update_hz``): the heartbeat line, then what changed sent to the page."""
+        with self.lock:
+            stamp_ns = self.frame_stamp_ns
+            age_ms = (time.time_ns() - stamp_ns) / 1e6 if stamp_ns else None
+            self.view.frame = (f"perception frame #{self.frame_seq}, {age_ms:.0f} ms ago" if age_ms is not None
+                               else "waiting for the first perception frame")
+            updated = self.page.render(self.view)
+        self.node.count("page_updates", 1 if updated else 0)
+        self.node.count("renders")
+
+    def run(self) -> None:
+        """Open the page, start the proposals thread, say ready, render until the node stops, close the page."""
+        self.open_page()
+        threading.Thread(target=self.list_loop, name="proposals", daemon=True).start()
+        self.node.ready()
+        period = 1.0 / self.params.update_hz
+        try:
+            while not self.node.wait(period):
+                self.render()
+        finally:
+            self.page.close()
+
+
+def main_loop(node: Node, params: ConsoleParams) -> None:
+    console = Console(node, params)
+    console.wire()
+    console.run()
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,34 +1,11 @@
-"""Executor node: carries out grasp plans. It serves ``ExecuteRequest`` queries on port ``pick``: the approval gate
-(``nodes.approval.gate``, parameter ``approval``) says yes or why not; the robot's state is read off its latest joint
-and gripper states (ports ``joint_states``, ``gripper_state``); the pick motion is planned from there
-(``planner.motion.pick_run.plan_motion``), the trajectory sent to the robot (port ``trajectory``) and its
-``ExecutionResult`` awaited (port ``result``). The reply is an ``ExecutionReport`` (success, reason with detail, the
-trajectory, the robot's result, timings), also published on port ``results``.
+"""Executor node: carries out grasp plans (docs/execution.md).
 
-Why a query and not a key: the one who asks (the operator node, ``glovebox pick``) needs the outcome, and every
-query gets exactly one answer, mirrored for the recorder. The motion planning step is recorded as an exchange of
-its own (port ``motion``: its request and reply mirrored on ``rpc/request|reply/<motion key>``), so ``glovebox
-check`` re-plans each recorded motion and compares the trajectories.
-
-Reasons (``msgs.execution.EXECUTE_REASONS``): ``not_approved``; ``robot_unavailable`` when no joint states came
-for ``state_timeout_s`` (before: none to plan from within ``robot_wait_s``; during: the robot went away) or no
-result came within the trajectory's duration + ``result_margin_s``; the motion planner's (``no_path`` …) and the
-robot's (``stopped`` …); ``not_held`` when the trajectory ran but the pick was judged not held. One request at a
-time: a second waits for the first.
-
-Grasp validation (docs/execution.md): after the robot's result is a success, the executor holds ``hold_s``
-seconds watching the gripper, then judges the pick (planner.motion.pick_judgement.judge_pick, the same rule as
-``glovebox pick --local --physics``): the gripper reports the object detected, on the fingers and at the positions
-the stall pattern predicted for the planned object (``stall_check``, robots/physics/stall_pattern.py; sources that
-report fingers only), the object is in the hand, rose with it and did not slip (from the robot's ``SimTruth``,
-port ``sim_truth``, when the robot is a simulator; else the plan's pose before and the gripper's ``held_pose``
-after), and perception's next frame after the hold (port ``objects``, within ``perception_wait_s``) shows no
-object at its old place. Every pick whose trajectory was sent gets a ``PickOutcome`` on port ``outcomes``. A pick
-judged not held whose hand closed on nothing gets the hand opened (port ``gripper``), so the next pick can close.
-When the stall pattern at the end of the close does not match the prediction (the object is not what the plan
-thought: another size, or none), the pick is aborted at once (the thesis's force check, §6.2.1): a stop (port
-``stop``), the hand opened, the arm backed off along the approach line (planner.motion.back_off), reason
-``aborted``.
+It serves ``ExecuteRequest`` queries on port ``pick`` and answers each with an ``ExecutionReport`` (also published on
+port ``results``). A pick goes through named steps, each a method of ``Executor``: gate (approval, ``approval``
+parameter) → state (the robot's latest joint and gripper states) → motion (``planner.motion.pick_run.plan_motion``,
+recorded on port ``motion``) → send (port ``trajectory``) → watch (the stall-pattern check and the robot's result,
+port ``result``) → judge (hold, then ``judge_pick``; a ``PickOutcome`` on port ``outcomes``). The first step that
+refuses gives the report's reason (``msgs.execution.EXECUTE_REASONS``). One request at a time.
 
 Parameters: ``ExecutorParams``.
 """
@@ -37,7 +14,8 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Annotated
+from dataclasses import dataclass, field
+from typing import Annotated, Any
 
 import msgspec
 
@@ -45,7 +23,15 @@ from msgs.codec import encode
 from msgs.execution import ExecuteRequest, ExecutionReport
 from msgs.header import Header
 from msgs.objects import ObjectList
-from msgs.robot import ExecutionResult, GripperCommand, GripperState, JointState, SimTruth, StopCommand
+from msgs.robot import (
+    ExecutionResult,
+    GripperCommand,
+    GripperState,
+    JointState,
+    JointTrajectory,
+    SimTruth,
+    StopCommand,
+)
 from nodes.runtime.node import Node, exit_process, run_node
 from nodes.runtime.params import NodeParams
 
@@ -200,67 +186,152 @@ class PerceptionView:
             return self.objects
 
 
-def main_loop(node: Node, params: ExecutorParams) -> None:
-    from msgs import keys
-    from nodes.approval.gate import open_gate
-    from planner.motion.pick_judgement import (
-        PickEvidence,
-        judge_pick,
-        perception_verdict,
-        stall_check_text,
-    )
-    from planner.motion.pick_motion import PickMotionPlanner
-    from planner.motion.pick_run import motion_request, plan_motion
-    from robots.robot_state import InvalidRobotState, RobotState
+class _Refused(Exception):
+    """A pick step's refusal: the report's ``reason``, ``detail`` and extra report fields."""
 
-    cfg = node.cfg
-    gate = open_gate(params.approval, node)
-    planner = PickMotionPlanner()
-    view = RobotView()
-    seen_objects = PerceptionView() if cfg.has_input("objects") else None
-    trajectory_key, results_key = cfg.output_key("trajectory"), cfg.output_key("results")
-    outcomes_key = cfg.output_key("outcomes") if cfg.outputs.get("outcomes") else ""
-    gripper_key = cfg.output_key("gripper") if cfg.outputs.get("gripper") else ""
-    stop_key = cfg.output_key("stop") if cfg.outputs.get("stop") else ""
-    motion_key = cfg.output_key("motion")
-    motion_request_key, motion_reply_key = keys.rpc_request(node.ns, motion_key), keys.rpc_reply(node.ns, motion_key)
+    def __init__(self, reason: str, detail: str, **fields: Any) -> None:
+        super().__init__(f"{reason}: {detail}")
+        self.reason, self.detail, self.fields = reason, detail, fields
 
-    def handle(request: ExecuteRequest) -> ExecutionReport:
-        t0 = time.monotonic()
-        plan = request.plan
-        timing: dict[str, float] = {}
-        base = dict(plan_id=plan.header.id, object=plan.object)
 
-        def report(success: bool, reason: str, detail: str, **fields) -> ExecutionReport:
-            timing["total"] = (time.monotonic() - t0) * 1e3
-            node.count("picked" if success else f"not_{reason}")
-            return ExecutionReport(header=node.header(parent=request.header.id), success=success, reason=reason,
-                                   detail=detail, timing_ms=timing, **base, **fields)
+@dataclass
+class _Pick:
+    """One pick request as it goes through the steps: when it began (monotonic s) and the step timings (ms)."""
 
+    request: ExecuteRequest
+    started: float
+    timing: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class _Sent:
+    """A trajectory sent to the robot, with what the judge needs of the moment before."""
+
+    trajectory: JointTrajectory
+    start_q: list[float]
+    before: dict
+    expected: Any
+    gripper: GripperState | None
+    sent_at: float
+    deadline: float
+
+    def fields(self) -> dict[str, Any]:
+        """The report fields of a sent trajectory."""
+        return dict(trajectory_id=self.trajectory.id, trajectory=self.trajectory, start_q=self.start_q)
+
+
+class Executor:
+    """The executor node: its robot and perception views and the ``pick`` service, one method per step."""
+
+    def __init__(self, node: Node, params: ExecutorParams) -> None:
+        from msgs import keys
+        from nodes.approval.gate import open_gate
+        from planner.motion.pick_motion import PickMotionPlanner
+
+        cfg = node.cfg
+        self.node, self.params = node, params
+        self.gate = open_gate(params.approval, node)
+        self.planner = PickMotionPlanner()
+        self.view = RobotView()
+        self.seen_objects = PerceptionView() if cfg.has_input("objects") else None
+        self.trajectory_key, self.results_key = cfg.output_key("trajectory"), cfg.output_key("results")
+        self.outcomes_key = cfg.output_key("outcomes") if cfg.outputs.get("outcomes") else ""
+        self.gripper_key = cfg.output_key("gripper") if cfg.outputs.get("gripper") else ""
+        self.stop_key = cfg.output_key("stop") if cfg.outputs.get("stop") else ""
+        motion_key = cfg.output_key("motion")
+        self.motion_request_key = keys.rpc_request(node.ns, motion_key)
+        self.motion_reply_key = keys.rpc_reply(node.ns, motion_key)
+
+    def wire(self) -> None:
+        """Subscribe the views to their ports and serve ``pick``."""
+        node, cfg, view = self.node, self.node.cfg, self.view
+        node.subscribe(cfg.input_key("joint_states"), JointState, view.on_joint, latest_only=True)
+        node.subscribe(cfg.input_key("gripper_state"), GripperState, view.on_gripper, latest_only=True)
+        node.subscribe(cfg.input_key("result"), ExecutionResult, view.on_result)
+        if cfg.has_input("sim_truth"):
+            node.subscribe(cfg.input_key("sim_truth"), SimTruth, view.on_truth, latest_only=True)
+        if self.seen_objects is not None:
+            node.subscribe(cfg.input_key("objects"), ObjectList, self.seen_objects.on_objects, latest_only=True)
+        node.serve(cfg.serve_key("pick"), ExecuteRequest, self.pick, error_report, self.publish_report)
+
+    # -- the pick, step by step ------------------------------------------------------------------
+
+    def pick(self, request: ExecuteRequest) -> ExecutionReport:
+        """Serve one ``ExecuteRequest``: gate → state → motion → send → watch → judge; the first step that refuses
+        gives the report's reason."""
+        run = _Pick(request, time.monotonic())
+        try:
+            self.check_gate(run)
+            state, gripper = self.read_state(run)
+            motion, asked = self.plan(run, state)
+            sent = self.send(run, motion, asked, state, gripper)
+            result, mismatch = self.watch(run, sent)
+            detail = self.judge(run, sent, result, mismatch, motion.detail)
+        except _Refused as refusal:
+            return self.report(run, False, refusal.reason, refusal.detail, **refusal.fields)
+        return self.report(run, True, "ok", detail, result=result, **sent.fields())
+
+    def report(self, run: _Pick, success: bool, reason: str, detail: str, **fields: Any) -> ExecutionReport:
+        """The reply to ``run``: its timings with the total (ms), counted as ``picked`` or ``not_<reason>``."""
+        run.timing["total"] = (time.monotonic() - run.started) * 1e3
+        self.node.count("picked" if success else f"not_{reason}")
+        plan = run.request.plan
+        return ExecutionReport(header=self.node.header(parent=run.request.header.id), success=success, reason=reason,
+                               detail=detail, timing_ms=run.timing, plan_id=plan.header.id, object=plan.object,
+                               **fields)
+
+    def check_gate(self, run: _Pick) -> None:
+        """Gate: the plan is a successful grasp plan (else ``invalid``) and the approval gate lets it move the arm
+        (else ``not_approved``, with the gate's why)."""
+        plan = run.request.plan
         if not plan.success:
-            return report(False, "invalid", f"not a successful grasp plan: {plan.reason}")
-        why = gate.check(request)
+            raise _Refused("invalid", f"not a successful grasp plan: {plan.reason}")
+        why = self.gate.check(run.request)
         if why:
-            return report(False, "not_approved", why)
-        seen = view.wait_fresh(params.state_timeout_s, params.robot_wait_s)
+            raise _Refused("not_approved", why)
+
+    def read_state(self, run: _Pick):
+        """State: a joint state no older than ``state_timeout_s`` within ``robot_wait_s``, and a robot state that
+        can be (joints in limits, gripper opening in [0, 1]); else ``robot_unavailable``. Returns (RobotState,
+        the latest GripperState or None)."""
+        from robots.robot_state import InvalidRobotState, RobotState
+
+        params = self.params
+        seen = self.view.wait_fresh(params.state_timeout_s, params.robot_wait_s)
         if seen is None:
-            return report(False, "robot_unavailable", f"no joint states from the robot for {params.robot_wait_s:g} s")
+            raise _Refused("robot_unavailable", f"no joint states from the robot for {params.robot_wait_s:g} s")
         joint, gripper = seen
         try:
             state = RobotState(q=tuple(joint.position), gripper_mode=gripper.mode if gripper else "basic",
                                gripper_opening=min(1.0, max(0.0, gripper.opening)) if gripper else 1.0,
                                held=gripper.held if gripper else "")
         except InvalidRobotState as exc:
-            return report(False, "robot_unavailable", f"the robot reports a state that cannot be: {exc}")
+            raise _Refused("robot_unavailable", f"the robot reports a state that cannot be: {exc}") from None
+        return state, gripper
+
+    def plan(self, run: _Pick, state):
+        """Motion: plan the pick from ``state`` (``plan_motion``, the same call as ``glovebox pick``), record the
+        exchange on the ``motion`` port's mirror keys; a motion planner's refusal (``no_path`` …) is the reason.
+        Returns (MotionReply, MotionRequest)."""
+        from planner.motion.pick_run import motion_request, plan_motion
+
+        node, request = self.node, run.request
         t = time.monotonic()
-        asked = motion_request(state, plan, request.obstacles, header=node.header(parent=request.header.id))
-        motion = plan_motion(planner, asked)
-        timing["motion"] = (time.monotonic() - t) * 1e3
-        node.put(motion_request_key, encode(asked), count=False)
-        node.put(motion_reply_key, encode(motion), count=False)
-        start_q = list(state.q)
+        asked = motion_request(state, request.plan, request.obstacles, header=node.header(parent=request.header.id))
+        motion = plan_motion(self.planner, asked)
+        run.timing["motion"] = (time.monotonic() - t) * 1e3
+        node.put(self.motion_request_key, encode(asked), count=False)
+        node.put(self.motion_reply_key, encode(motion), count=False)
         if not motion.ok:
-            return report(False, motion.reason, motion.detail, start_q=start_q)
+            raise _Refused(motion.reason, motion.detail, start_q=list(state.q))
+        return motion, asked
+
+    def send(self, run: _Pick, motion, asked, state, gripper: GripperState | None) -> _Sent:
+        """Send: the trajectory (its id made unique by the motion request's) goes to the robot, awaited by id, its
+        close segment watched; the objects' poses before and the predicted stall pattern are kept for the judge.
+        Refuses nothing."""
+        view, params = self.view, self.params
+        plan = run.request.plan
         trajectory = msgspec.structs.replace(motion.trajectory, id=f"{motion.trajectory.id}@{asked.header.id}")
         duration_s = trajectory.points[-1].t
         with view.lock:
@@ -268,51 +339,72 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
         view.watch_close(trajectory)
         before = _poses_before(view, plan)
         t = time.monotonic()
-        node.publish(trajectory_key, trajectory)
-        expected = _predict_stall(node, plan, gripper) if params.stall_check else None
-        deadline = t + duration_s + params.result_margin_s
+        self.node.publish(self.trajectory_key, trajectory)
+        expected = _predict_stall(self.node, plan, gripper) if params.stall_check else None
+        return _Sent(trajectory=trajectory, start_q=list(state.q), before=before, expected=expected, gripper=gripper,
+                     sent_at=t, deadline=t + duration_s + params.result_margin_s)
+
+    def watch(self, run: _Pick, sent: _Sent) -> tuple[ExecutionResult, str]:
+        """Watch: the fingers' stall pattern at the end of the close against the prediction (a mismatch stops the
+        robot: the thesis's force check), then the robot's result by the deadline. Refusals: ``robot_unavailable``
+        (no result, or the robot went away), ``aborted`` (a mismatch: hand opened, arm backed off) and the robot's
+        own reason. Every refusal here publishes its PickOutcome. Returns (result, mismatch or "")."""
+        node, view, params = self.node, self.view, self.params
+        plan, trajectory = run.request.plan, sent.trajectory
         mismatch = ""
-        if expected is not None and stop_key:
-            # the thesis's force check: the fingers' report at the end of the close against the prediction
-            mismatch = stall_check_text(expected, view.wait_close_end(deadline + params.running_wait_s))
+        if sent.expected is not None and self.stop_key:
+            from planner.motion.pick_judgement import stall_check_text
+
+            mismatch = stall_check_text(sent.expected, view.wait_close_end(sent.deadline + params.running_wait_s))
             mismatch = "" if mismatch == "ok" else mismatch
             if mismatch:
-                node.publish(stop_key, StopCommand(header=node.header(), by=node.name,
-                                                   why=f"stall pattern mismatch: {mismatch}"))
+                node.publish(self.stop_key, StopCommand(header=node.header(), by=node.name,
+                                                        why=f"stall pattern mismatch: {mismatch}"))
                 node.count("aborted")
-        result, why = view.wait_result(trajectory.id, deadline, params.state_timeout_s, params.running_wait_s)
-        timing["execute"] = (time.monotonic() - t) * 1e3
-        sent = dict(trajectory_id=trajectory.id, trajectory=trajectory, start_q=start_q)
+        result, why = view.wait_result(trajectory.id, sent.deadline, params.state_timeout_s, params.running_wait_s)
+        run.timing["execute"] = (time.monotonic() - sent.sent_at) * 1e3
         if result is None:
             with view.lock:
                 view.awaited.discard(trajectory.id)
-            outcome_of(plan, trajectory, ExecutionResult(header=node.header(), trajectory_id=trajectory.id,
-                                                         success=False, reason="robot_unavailable", detail=why),
-                       before, expected, hold_s=0.0)
-            return report(False, "robot_unavailable", why, **sent)
+            self.outcome_of(plan, trajectory, ExecutionResult(header=node.header(), trajectory_id=trajectory.id,
+                                                              success=False, reason="robot_unavailable", detail=why),
+                            sent.before, sent.expected, hold_s=0.0)
+            raise _Refused("robot_unavailable", why, **sent.fields())
         if mismatch and result.reason == "stopped":
-            backed = back_off(trajectory, gripper.mode if gripper else trajectory.gripper_mode)
-            outcome = outcome_of(plan, trajectory, result, before, expected, hold_s=0.0, aborted=mismatch)
-            return report(False, "aborted", outcome.reason + backed, result=result, **sent)
+            gripper = sent.gripper
+            backed = self.back_off(trajectory, gripper.mode if gripper else trajectory.gripper_mode)
+            outcome = self.outcome_of(plan, trajectory, result, sent.before, sent.expected, hold_s=0.0,
+                                      aborted=mismatch)
+            raise _Refused("aborted", outcome.reason + backed, result=result, **sent.fields())
         if not result.success:
-            outcome_of(plan, trajectory, result, before, expected, hold_s=0.0)
-            return report(False, result.reason, result.detail, result=result, **sent)
-        t = time.monotonic()
-        node.stopping.wait(params.hold_s)  # the object held up; a stopping node judges what it has
-        outcome = outcome_of(plan, trajectory, result, before, expected, hold_s=params.hold_s)
-        timing["hold"] = (time.monotonic() - t) * 1e3
-        if not outcome.held:
-            return report(False, "not_held", outcome.reason + open_empty_hand(), result=result, **sent)
-        return report(True, "ok", f"{outcome.summary()}; {motion.detail}", result=result, **sent)
+            self.outcome_of(plan, trajectory, result, sent.before, sent.expected, hold_s=0.0)
+            raise _Refused(result.reason, result.detail, result=result, **sent.fields())
+        return result, mismatch
 
-    def back_off(trajectory, mode: str) -> str:
+    def judge(self, run: _Pick, sent: _Sent, result: ExecutionResult, mismatch: str, motion_detail: str) -> str:
+        """Judge: hold the object up ``hold_s`` seconds, then judge the pick (``judge_pick``) and publish its
+        PickOutcome; ``not_held`` when it is not held (an empty closed hand is opened). Returns the success detail:
+        the outcome's summary and the motion's detail."""
+        t = time.monotonic()
+        self.node.stopping.wait(self.params.hold_s)  # the object held up; a stopping node judges what it has
+        outcome = self.outcome_of(run.request.plan, sent.trajectory, result, sent.before, sent.expected,
+                                  hold_s=self.params.hold_s)
+        run.timing["hold"] = (time.monotonic() - t) * 1e3
+        if not outcome.held:
+            raise _Refused("not_held", outcome.reason + self.open_empty_hand(), result=result, **sent.fields())
+        return f"{outcome.summary()}; {motion_detail}"
+
+    # -- after the motion ------------------------------------------------------------------------
+
+    def back_off(self, trajectory: JointTrajectory, mode: str) -> str:
         """After an abort: open the hand, let it open, and back off along the approach line ("" when it did, else
         why not, as a detail to append)."""
         from msgs.errors import GloveboxError
         from planner.motion.back_off import back_off_trajectory
 
-        if gripper_key:
-            node.publish(gripper_key, GripperCommand(header=node.header(), action="open", mode=mode))
+        node, view, params = self.node, self.view, self.params
+        if self.gripper_key:
+            node.publish(self.gripper_key, GripperCommand(header=node.header(), action="open", mode=mode))
         node.stopping.wait(ABORT_OPEN_S)
         with view.lock:
             joint = view.joint
@@ -322,27 +414,31 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
             return f"; no back-off: {exc}"
         with view.lock:
             view.awaited.add(back.id)
-        node.publish(trajectory_key, back)
+        node.publish(self.trajectory_key, back)
         result, why = view.wait_result(back.id, time.monotonic() + back.points[-1].t + params.result_margin_s,
                                        params.state_timeout_s, params.running_wait_s)
         if result is None or not result.success:
             return f"; the back-off failed: {why or f'{result.reason}: {result.detail}'}"
         return ""
 
-    def open_empty_hand() -> str:
+    def open_empty_hand(self) -> str:
         """After a pick judged not held: open a hand that closed on nothing, so the next pick can close again
         (a hand that still holds something keeps it: the next plans are refused with ``holding``)."""
-        with view.lock:
-            gripper = view.gripper
-        if not gripper_key or gripper is None or gripper.held or gripper.opening >= 0.99:
+        with self.view.lock:
+            gripper = self.view.gripper
+        if not self.gripper_key or gripper is None or gripper.held or gripper.opening >= 0.99:
             return ""
-        node.publish(gripper_key, GripperCommand(header=node.header(), action="open", mode=gripper.mode))
-        node.count("hand_opened")
+        self.node.publish(self.gripper_key, GripperCommand(header=self.node.header(), action="open",
+                                                           mode=gripper.mode))
+        self.node.count("hand_opened")
         return "; the empty hand opened"
 
-    def outcome_of(plan, trajectory, result: ExecutionResult, before: dict, expected, hold_s: float,
+    def outcome_of(self, plan, trajectory, result: ExecutionResult, before: dict, expected, hold_s: float,
                    aborted: str = ""):
         """Judge the pick from what the robot and perception report now, publish its PickOutcome, return it."""
+        from planner.motion.pick_judgement import PickEvidence, judge_pick, perception_verdict, stall_check_text
+
+        node, view = self.node, self.view
         with view.lock:
             gripper, truth, at_close = view.gripper, view.truth, view.at_close
             view.watched = None
@@ -354,8 +450,8 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
             after = {target: gripper.held_pose} if gripper is not None and gripper.held_pose is not None else {}
             slip, contacts = 0.0, []
         verdict = ""
-        if seen_objects is not None and result.success and plan.detected is not None:
-            frame = seen_objects.next_after(time.monotonic(), params.perception_wait_s)
+        if self.seen_objects is not None and result.success and plan.detected is not None:
+            frame = self.seen_objects.next_after(time.monotonic(), self.params.perception_wait_s)
             verdict = perception_verdict(frame.objects if frame is not None else None,
                                          (plan.detected.position[0], plan.detected.position[1]))
         stall = aborted or (stall_check_text(expected, at_close) if result.success else "")
@@ -367,23 +463,20 @@ def main_loop(node: Node, params: ExecutorParams) -> None:
                                           target_xy=_planned_xy(plan)),
                              header=node.header(parent=trajectory.id), plan_id=plan.header.id,
                              trajectory_id=trajectory.id)
-        if outcomes_key:
-            node.publish(outcomes_key, outcome)
+        if self.outcomes_key:
+            node.publish(self.outcomes_key, outcome)
         node.count("held" if outcome.held else "not_held_judged")
         node.log.info("%s", outcome.summary())
         return outcome
 
-    def publish_report(request: ExecuteRequest, reply: ExecutionReport) -> None:
-        node.publish(results_key, reply)
+    def publish_report(self, request: ExecuteRequest, reply: ExecutionReport) -> None:
+        """Every reply goes out on port ``results`` too (the console and the recording read it there)."""
+        self.node.publish(self.results_key, reply)
 
-    node.subscribe(cfg.input_key("joint_states"), JointState, view.on_joint, latest_only=True)
-    node.subscribe(cfg.input_key("gripper_state"), GripperState, view.on_gripper, latest_only=True)
-    node.subscribe(cfg.input_key("result"), ExecutionResult, view.on_result)
-    if cfg.has_input("sim_truth"):
-        node.subscribe(cfg.input_key("sim_truth"), SimTruth, view.on_truth, latest_only=True)
-    if seen_objects is not None:
-        node.subscribe(cfg.input_key("objects"), ObjectList, seen_objects.on_objects, latest_only=True)
-    node.serve(cfg.serve_key("pick"), ExecuteRequest, handle, error_report, publish_report)
+
+def main_loop(node: Node, params: ExecutorParams) -> None:
+    executor = Executor(node, params)
+    executor.wire()
     node.log.info("approval %s", params.approval)
     node.ready()
     node.wait()

@@ -1,19 +1,12 @@
-"""Operator node: the thesis's grasp-planner client. For each newly identified object (port
-``objects``) it asks the planner (port ``grasp``) for a grasp, with the frame's other objects as
-obstacles, and prints the answer, one line per object.
+"""Operator node: the thesis's grasp-planner client (docs/operator.md, docs/execution.md).
 
-"Newly identified": a label other than "unknown" at a place (``same_place_m`` grid, default 5 cm)
-not asked about before in this run, so a static scene seen at 30 Hz is asked about once per object.
-
-With ``execute`` on (the pipeline file's switch; ``glovebox launch --execute``) each successful plan is handed to
-the executor (port ``execute``, an ``ExecuteRequest`` with the same obstacles) and the outcome printed on a second
-line: "small_can: picked, 12.3 s" or "small_can: no path to the approach pose: …". A label once picked is not
-asked about again in the run (the carried object would otherwise be new at every place it passes).
-
-Approval (``approval`` parameter, from the pipeline's policy; docs/operator.md): with ``operator`` each
-successful plan is published as a Proposal that waits for a person (``nodes.approval.proposal_desk``), and an approval
-that passes the gate is what asks for its execution; an approval refused because the object moved plans it
-again where it is now (a new proposal); a ``PlanCommand`` (port ``plan``) plans an object again.
+For each newly identified object (port ``objects``: a label other than "unknown" at a place, a ``same_place_m``
+grid cell, not asked about before in this run) it asks the planner (port ``grasp``) for a grasp, with the frame's
+other objects as obstacles, and prints the answer, one line per object. With ``execute`` on (``glovebox launch
+--execute``) each successful plan is handed to the executor (port ``execute``) and the outcome printed on a second
+line; a label once picked is not asked about again. With the ``operator`` approval policy each successful plan is
+a Proposal that waits for a person (``nodes.approval.proposal_desk``); a ``PlanCommand`` (port ``plan``) plans an
+object again.
 
 Parameters: ``OperatorParams``.
 """
@@ -92,100 +85,125 @@ def describe_execution(label: str, report: ExecutionReport) -> str:
     return f"{label}: not picked ({report.reason}): {report.detail}"
 
 
-def main_loop(node: Node, params: OperatorParams) -> None:
-    cfg = node.cfg
-    timeout_s, grid, task, ask_unknown = params.timeout_s, params.same_place_m, params.task, params.ask_unknown
-    grasp_key = cfg.call_key("grasp")
-    asked: set[tuple[str, int, int]] = set()
-    picked: set[str] = set()
-    latest: list[ObjectList] = []
-    execute_key = cfg.call_key("execute") if params.execute else ""
-    desk = None
+class Operator:
+    """The operator node: what it asked and picked this run, and one method per input (see the module docstring)."""
 
-    def execute(obj: DetectedObject, plan: GraspPlan, obstacles: list) -> None:
-        ask = ExecuteRequest(header=node.header(parent=plan.header.id), plan=plan, obstacles=obstacles,
-                             by=node.name)
-        node.count("executions")
-        try:
-            report = node.call(execute_key, ask, ExecutionReport, params.execute_timeout_s)
-        except GloveboxError as exc:
-            node.count("unexecuted")
-            print(f"{obj.label}: executor did not answer: {exc}", flush=True)
-            return
-        if report.success:
-            picked.add(obj.label)
-        node.count("picked" if report.success else "not_picked")
-        print(describe_execution(obj.label, report), flush=True)
+    def __init__(self, node: Node, params: OperatorParams) -> None:
+        self.node, self.params = node, params
+        self.grasp_key = node.cfg.call_key("grasp")
+        self.execute_key = node.cfg.call_key("execute") if params.execute else ""
+        self.asked: set[tuple[str, int, int]] = set()
+        """(label, x cell, y cell) asked about, cells of ``same_place_m``."""
+        self.picked: set[str] = set()
+        """Labels picked this run: not asked about again."""
+        self.latest: ObjectList | None = None
+        """Perception's latest frame."""
+        self.desk = None
+        """The proposals waiting for a person (``ProposalDesk``), with the ``operator`` policy only."""
 
-    if params.approval == "operator":
-        from nodes.approval.proposal_desk import ProposalDesk
+    def wire(self) -> None:
+        """The proposal desk (``operator`` policy) or the empty proposals list (``auto``), then port ``objects``."""
+        node, cfg = self.node, self.node.cfg
+        if self.params.approval == "operator":
+            from nodes.approval.proposal_desk import ProposalDesk
 
-        def approved(proposal, decision) -> None:
-            off = "" if execute_key else "; execution is off in this run, nothing moves (glovebox launch --execute)"
-            print(f"{proposal.object} ({proposal.id}): {decision.reason}{off}", flush=True)
-            if execute_key and proposal.plan.detected is not None:
-                from planner.approval import obstacles_now
+            self.desk = ProposalDesk(node, on_approved=self.on_approved, on_refused=self.on_refused,
+                                     on_plan=self.on_plan_command)
+        elif "list" in cfg.serves:  # the auto policy has nothing waiting for a person; the list says so
+            node.serve(cfg.serve_key("list"), ProposalListRequest, lambda _r: ProposalList(header=node.header()),
+                       lambda _r, why: ProposalList(header=node.header(), reason=why))
+        node.subscribe(cfg.input_key("objects"), ObjectList, self.on_objects)
 
-                frame = latest[-1].objects if latest else []
-                execute(proposal.plan.detected, proposal.plan, obstacles_now(proposal, frame))
+    def on_objects(self, objects: ObjectList) -> None:
+        """Port ``objects``: plan each newly identified object of the frame (a label not picked, at a place not
+        asked about)."""
+        self.latest = objects
+        grid, ask_unknown = self.params.same_place_m, self.params.ask_unknown
+        for obj in objects.objects:
+            if not obj.label or (obj.label == "unknown" and not (ask_unknown and obj.primitive != "unique")):
+                continue
+            place = (obj.label, round(obj.position[0] / grid), round(obj.position[1] / grid))
+            if place in self.asked or obj.label in self.picked:
+                continue
+            self.asked.add(place)
+            self.plan_object(obj, objects)
 
-        def refused(plan_id: str, decision) -> None:
-            proposal = desk.gate.proposal(plan_id) if desk is not None else None
-            moved = decision.reason.startswith(("object moved", "object turned"))
-            again = "; planning it again where it is now" if moved and proposal is not None else ""
-            print(f"{plan_id}: approval refused: {decision.reason}{again}", flush=True)
-            if again:  # the object is still there, elsewhere: a new plan, a new proposal to approve
-                plan_again(PlanCommand(header=node.header(), object=proposal.object, by="operator-node"))
-
-        def plan_again(command: PlanCommand) -> None:
-            if not latest:
-                print(f"{command.object}: no perception frame yet to plan from", flush=True)
-                return
-            frame = latest[-1]
-            matches = [o for o in frame.objects if o.label == command.object]
-            if not matches:
-                print(f"{command.object}: not in the latest frame; nothing planned", flush=True)
-            for obj in matches:
-                plan_object(obj, frame)
-
-        desk = ProposalDesk(node, on_approved=approved, on_refused=refused, on_plan=plan_again)
-    elif "list" in cfg.serves:  # the auto policy has nothing waiting for a person; the list says so
-        node.serve(cfg.serve_key("list"), ProposalListRequest, lambda _r: ProposalList(header=node.header()),
-                   lambda _r, why: ProposalList(header=node.header(), reason=why))
-
-    def plan_object(obj: DetectedObject, objects: ObjectList) -> None:
+    def plan_object(self, obj: DetectedObject, objects: ObjectList) -> None:
+        """Ask the planner for ``obj`` with the frame's other objects as obstacles and print the answer; a successful
+        plan is proposed (``operator`` policy) or, with ``execute``, handed to the executor."""
+        node = self.node
         request = GraspRequest(
             header=node.header(frame_id=objects.header.frame_id, parent=objects.header.id), object=obj,
-            task=task, obstacles=obstacles_around(objects.objects, obj),
+            task=self.params.task, obstacles=obstacles_around(objects.objects, obj),
         )
         node.count("asked")
         try:
-            plan = node.call(grasp_key, request, GraspPlan, timeout_s)
+            plan = node.call(self.grasp_key, request, GraspPlan, self.params.timeout_s)
         except GloveboxError as exc:
             node.count("unanswered")
             print(f"{obj.label}: planner did not answer: {exc}", flush=True)
             return
         node.count("grasps" if plan.success else "no_grasp")
         line = describe_plan(obj, plan)
-        if desk is not None and plan.success:
-            proposal = desk.propose(plan, obj)
+        if self.desk is not None and plan.success:
+            proposal = self.desk.propose(plan, obj)
             line += f"; proposed as {proposal.id}: waiting for an operator (glovebox approve {proposal.id})"
         print(line, flush=True)
-        if desk is None and execute_key and plan.success:
-            execute(obj, plan, list(request.obstacles))
+        if self.desk is None and self.execute_key and plan.success:
+            self.execute(obj, plan, list(request.obstacles))
 
-    def on_objects(objects: ObjectList) -> None:
-        latest[:] = [objects]
-        for obj in objects.objects:
-            if not obj.label or (obj.label == "unknown" and not (ask_unknown and obj.primitive != "unique")):
-                continue
-            place = (obj.label, round(obj.position[0] / grid), round(obj.position[1] / grid))
-            if place in asked or obj.label in picked:
-                continue
-            asked.add(place)
-            plan_object(obj, objects)
+    def execute(self, obj: DetectedObject, plan: GraspPlan, obstacles: list) -> None:
+        """Ask the executor to carry out ``plan`` and print how the pick went."""
+        node = self.node
+        ask = ExecuteRequest(header=node.header(parent=plan.header.id), plan=plan, obstacles=obstacles,
+                             by=node.name)
+        node.count("executions")
+        try:
+            report = node.call(self.execute_key, ask, ExecutionReport, self.params.execute_timeout_s)
+        except GloveboxError as exc:
+            node.count("unexecuted")
+            print(f"{obj.label}: executor did not answer: {exc}", flush=True)
+            return
+        if report.success:
+            self.picked.add(obj.label)
+        node.count("picked" if report.success else "not_picked")
+        print(describe_execution(obj.label, report), flush=True)
 
-    node.subscribe(cfg.input_key("objects"), ObjectList, on_objects)
+    def on_approved(self, proposal, decision) -> None:
+        """An approval passed the gate: say so, and execute the proposal's plan against the latest frame's
+        obstacles (with ``execute``)."""
+        off = "" if self.execute_key else "; execution is off in this run, nothing moves (glovebox launch --execute)"
+        print(f"{proposal.object} ({proposal.id}): {decision.reason}{off}", flush=True)
+        if self.execute_key and proposal.plan.detected is not None:
+            from planner.approval import obstacles_now
+
+            frame = self.latest.objects if self.latest is not None else []
+            self.execute(proposal.plan.detected, proposal.plan, obstacles_now(proposal, frame))
+
+    def on_refused(self, plan_id: str, decision) -> None:
+        """An approval the gate refused: say why; an object that moved or turned is planned again where it is."""
+        proposal = self.desk.gate.proposal(plan_id) if self.desk is not None else None
+        moved = decision.reason.startswith(("object moved", "object turned"))
+        again = "; planning it again where it is now" if moved and proposal is not None else ""
+        print(f"{plan_id}: approval refused: {decision.reason}{again}", flush=True)
+        if again:  # the object is still there, elsewhere: a new plan, a new proposal to approve
+            self.on_plan_command(PlanCommand(header=self.node.header(), object=proposal.object, by="operator-node"))
+
+    def on_plan_command(self, command: PlanCommand) -> None:
+        """Port ``plan``: plan every object of that label in the latest frame again."""
+        frame = self.latest
+        if frame is None:
+            print(f"{command.object}: no perception frame yet to plan from", flush=True)
+            return
+        matches = [o for o in frame.objects if o.label == command.object]
+        if not matches:
+            print(f"{command.object}: not in the latest frame; nothing planned", flush=True)
+        for obj in matches:
+            self.plan_object(obj, frame)
+
+
+def main_loop(node: Node, params: OperatorParams) -> None:
+    Operator(node, params).wire()
     node.ready()
     node.wait()
 
