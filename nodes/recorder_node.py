@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, ClassVar, Literal
 
 import zenoh
 
@@ -37,6 +37,8 @@ if TYPE_CHECKING:
 class RecorderParams(NodeParams):
     """The recorder node's ``[nodes.<name>.params]``."""
 
+    RECORD_PATH_PARAM: ClassVar[str] = "path"
+    """The recorder role: ``glovebox launch --record OUT.mcap`` enables this node with ``path`` = OUT."""
     path: str = ""
     """The .mcap file to write (required; ``glovebox launch --record OUT.mcap`` sets it)."""
     compression: Literal["lz4", "zstd", "none"] = "lz4"

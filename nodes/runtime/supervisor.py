@@ -1,37 +1,12 @@
 """The supervisor: hosts the pipeline's Zenoh router, starts every node as its own process, watches,
-restarts and stops them (``glovebox launch``).
+restarts and stops them (``glovebox launch``). It takes one ``LaunchPlan`` (``nodes.runtime.launch_plan``).
 
-- Router: a Python Zenoh session in ``router`` mode listening on the pipeline's endpoint (loopback by
-  default); nodes connect to it as clients. Its liveliness subscriber is how the supervisor knows a
-  node is up (token declared) or gone (token withdrawn: at once on a crash, at the lease on a hang).
-- Before anything starts: every node's parameters (its file table, ``--set``, ``--frames``,
-  ``--record``) are checked against the ``PARAMS`` its module declares (``nodes.runtime.params``); a
-  bad one refuses the launch with one line naming the node, the key and the allowed keys.
-- Start: in file order, each node once every node in its ``after`` list is alive (or disabled, or
-  completed), as ``python -m <module> --name N --config FILE --namespace NS --connect ROUTER
-  [--param K=V ...]`` in its own process group (``start_new_session``), so a terminal's Ctrl-C reaches
-  only the supervisor, which then stops nodes in order. Children also ask the kernel to SIGTERM them
-  if the supervisor dies (``PR_SET_PDEATHSIG``, set by ``nodes.runtime.node.run_node``): no orphans.
-- Exit of a node: code 0 on its own = completed (a source that published its frames); code 2 = it
-  refused to start (bad config; said on stderr) and is not restarted; anything else = failure,
-  restarted by policy (``on-failure``/``always``) after ``backoff_s · 2^k`` (capped at 8 s) up to
-  ``max_restarts`` (k and the count start afresh once a node ran 60 s without failing). A
-  ``required`` node that is dead for good stops the whole pipeline (exit 1).
-- Display: one line per state change, and the node table (state, pid, restarts, counters from each
-  node's last NodeStatus) once all nodes run, every ``table_every_s`` after that, and at the end.
-- End: Ctrl-C/SIGTERM (exit 130); ``duration_s`` elapsed since all nodes run (exit 0); with
-  ``frames``, every source node completed and every other node then reported ``pending == 0`` in two
-  consecutive statuses (exit 0). Stop = reverse start order, per node SIGINT, ``stop_timeout_s``,
-  SIGTERM, 1 s, SIGKILL.
-  A node that had to be killed makes the exit code 1.
-- Secure mode (``secure`` = a certificate folder, from ``--secure DIR`` or the file's ``secure``): the
-  router listens on TLS only (``tcp/`` endpoints become ``tls/``), demands client certificates and
-  enforces the access policy generated from the pipeline's ports (``nodes.security.secure_mode``);
-  each node is started with ``--secure DIR`` and connects as its own name. Zenoh's access-control log
-  is read in-process (``nodes.runtime.zenoh_log``) and each denied (identity, action, key) is said
-  once, with the count at the end.
-- A node that exits 2 after it ran (the recorder on a write error, by its ``on_error`` policy) gave
-  up with a reason on its stderr: it is not restarted, and that reason ends the run when it is required.
+Before anything starts, every node's parameters (its file table, ``--set``, ``--frames``, ``--record``) are checked
+against the ``PARAMS`` its module declares; what a node takes from the command line follows from what it declares:
+``source = true`` in its table takes ``--frames``, a ``RECORD_PATH_PARAM`` in its PARAMS takes ``--record``, an
+``approval`` parameter takes the run's approval policy, a module ``ADDRESS`` is said at start. Start in file order
+once each node's ``after`` nodes are alive; restart by policy with backoff; stop in reverse order (SIGINT, SIGTERM,
+SIGKILL). Exit codes, liveliness, secure mode and the end conditions are in docs/pipeline.md ("The supervisor").
 """
 
 from __future__ import annotations
@@ -52,10 +27,11 @@ from msgs import keys
 from msgs.codec import decode
 from msgs.errors import DecodeError, GloveboxError
 from msgs.status import NodeStatus
-from nodes.runtime.config import merged_params, parse_overrides
+from nodes.runtime.config import merged_params
+from nodes.runtime.launch_plan import LaunchPlan
 from nodes.runtime.managed_node import ManagedNode, node_table
 from nodes.runtime.params import check_params, params_type
-from nodes.runtime.pipeline_file import PipelineSpec, approval_policy, default_pipeline_path, load_pipeline
+from nodes.runtime.pipeline_file import NodeSpec, PipelineSpec, approval_policy
 from nodes.runtime.session import open_zenoh
 
 MAX_BACKOFF_S = 8.0
@@ -70,88 +46,92 @@ EXIT_REFUSED = 2
 class Supervisor:
     """Run ``pipeline`` (see module docstring); ``run()`` returns the exit code."""
 
-    def __init__(
-        self,
-        pipeline: PipelineSpec,
-        pipeline_path: Path,
-        *,
-        namespace: str | None = None,
-        router: str | None = None,
-        frames: int | None = None,
-        duration_s: float | None = None,
-        record: str | None = None,
-        overrides: dict[str, dict[str, Any]] | None = None,
-        only: list[str] | None = None,
-        approval: str | None = None,
-        enable: list[str] | None = None,
-        out: TextIO = sys.stdout,
-        err: TextIO = sys.stderr,
-        tick_s: float = 0.05,
-        drain_timeout_s: float = 60.0,
-        table_every_s: float = 10.0,
-        secure: str | None = None,
-    ) -> None:
+    def __init__(self, plan: LaunchPlan | PipelineSpec, pipeline_path: Path | None = None, /, **choices: Any) -> None:
+        """Supervise ``plan``. ``Supervisor(spec, path, **choices)`` is short for ``Supervisor(LaunchPlan(
+        pipeline=spec, pipeline_path=path, **choices))``. Refuses (``GloveboxError``, ``ParameterError``) before
+        anything starts: a ``--set``/``--only``/``--console`` naming no node, a bad parameter, ``--frames``
+        without a source, ``--record`` without a recorder."""
+        if not isinstance(plan, LaunchPlan):
+            plan = LaunchPlan(pipeline=plan, pipeline_path=Path(pipeline_path), **choices)
+        elif pipeline_path is not None or choices:
+            raise TypeError("Supervisor(plan) takes a LaunchPlan alone")
+        pipeline = plan.pipeline
+        self.plan = plan
         self.pipeline = pipeline
-        self.pipeline_path = Path(pipeline_path).resolve()
-        self.ns = namespace or pipeline.namespace
-        self.router = router or pipeline.router
+        self.pipeline_path = Path(plan.pipeline_path).resolve()
+        self.ns = plan.namespace or pipeline.namespace
+        self.router = plan.router or pipeline.router
         self.secure = ""
-        if secure or pipeline.secure:
+        if plan.secure or pipeline.secure:
             from nodes.security.secure_mode import resolve_cert_dir, secure_endpoint
 
-            self.secure = resolve_cert_dir(secure, None) if secure else resolve_cert_dir(pipeline.secure, pipeline_path)
+            self.secure = (resolve_cert_dir(plan.secure, None) if plan.secure
+                           else resolve_cert_dir(pipeline.secure, plan.pipeline_path))
             self.router = secure_endpoint(self.router)
         self._denials: collections.Counter[tuple[str, str, str]] = collections.Counter()
-        self.frames = frames
-        self.duration_s = duration_s
-        self.out, self.err = out, err
-        self.tick_s = tick_s
-        self.drain_timeout_s = drain_timeout_s
-        self.table_every_s = table_every_s
+        self.frames = plan.frames
+        self.duration_s = plan.duration_s
+        self.out, self.err = plan.out, plan.err
+        self.tick_s = plan.tick_s
+        self.drain_timeout_s = plan.drain_timeout_s
+        self.table_every_s = plan.table_every_s
         self._lock = threading.Lock()
         self._alive: set[str] = set()
         self._print_lock = threading.RLock()  # reentrant: the signal handler prints from the main thread
         self._interrupts = 0
         self._stop_requested = threading.Event()
         self._threads: list[threading.Thread] = []
-        self.nodes: dict[str, ManagedNode] = {}
-        overrides = overrides or {}
-        unknown = set(overrides) - set(pipeline.nodes)
-        if unknown:
-            raise GloveboxError(f"--set names nodes not in the pipeline: {sorted(unknown)}")
-        unknown = set(only or []) - set(pipeline.nodes)
-        if unknown:
-            raise GloveboxError(f"--only names nodes not in the pipeline: {sorted(unknown)}")
-        unknown = set(enable or []) - set(pipeline.nodes)
+        self._check_names(plan)
+        # one approval policy for the whole run, given to every node that declares an `approval` parameter
+        self.approval, self.approval_why = approval_policy(pipeline, plan.approval)
+        self.recorders: list[str] = []
+        """The nodes ``--record`` enables: those whose PARAMS declare ``RECORD_PATH_PARAM``."""
+        self.nodes: dict[str, ManagedNode] = {name: self._managed(spec) for name, spec in pipeline.nodes.items()}
+        if plan.frames is not None and not any(n.spec.source and n.state != "disabled" for n in self.nodes.values()):
+            raise GloveboxError("--frames needs a node with `source = true` in the pipeline")
+        if plan.record is not None and not self.recorders:
+            raise GloveboxError("--record needs a recorder node (a module whose PARAMS declare RECORD_PATH_PARAM, "
+                                "as nodes.recorder_node does) in the pipeline")
+
+    @staticmethod
+    def _check_names(plan: LaunchPlan) -> None:
+        """Every node the command line names is in the pipeline."""
+        known = set(plan.pipeline.nodes)
+        for names, what in ((plan.overrides, "--set names nodes not in the pipeline"),
+                            (plan.only or [], "--only names nodes not in the pipeline")):
+            unknown = set(names) - known
+            if unknown:
+                raise GloveboxError(f"{what}: {sorted(unknown)}")
+        unknown = set(plan.enable) - known
         if unknown:
             raise GloveboxError(f"--console/--foxglove need nodes {sorted(unknown)} in the pipeline")
-        # one approval policy for the whole run, given to every node that declares an `approval` parameter
-        self.approval, self.approval_why = approval_policy(pipeline, approval)
-        for name, spec in pipeline.nodes.items():
-            params: dict[str, Any] = dict(overrides.get(name, {}))
-            enabled = spec.enabled
-            if frames is not None and spec.source:
-                params["frames"] = int(frames)
-            if record is not None and spec.module == "nodes.recorder_node":
-                params["path"] = str(Path(record).resolve())
+
+    def _managed(self, spec: NodeSpec) -> ManagedNode:
+        """The node ``spec`` with the parameters this run gives it (by what its table and PARAMS declare), checked
+        here, before any process starts: an unknown key, a wrong type, a value out of range."""
+        plan, name = self.plan, spec.name
+        params: dict[str, Any] = dict(plan.overrides.get(name, {}))
+        enabled = spec.enabled
+        kind = params_type(spec.module)
+        if plan.frames is not None and spec.source:
+            params["frames"] = int(plan.frames)
+        record_param = getattr(kind, "RECORD_PATH_PARAM", "")
+        if record_param:
+            self.recorders.append(name)
+            if plan.record is not None:
+                params[record_param] = str(Path(plan.record).resolve())
                 enabled = True
-            if name in (enable or []):
-                enabled = True
-            if only is not None and name not in only:
-                enabled = False
-            kind = params_type(spec.module)
-            if "approval" in kind.__struct_fields__:
-                params["approval"] = self.approval
-            # refused here, before any process starts: an unknown key, a wrong type, a value out of range
-            check_params(name, merged_params(spec.params, params), kind)
-            node = ManagedNode(spec=spec, params=params)
-            if not enabled:
-                node.state = "disabled"
-            self.nodes[name] = node
-        if frames is not None and not any(n.spec.source and n.state != "disabled" for n in self.nodes.values()):
-            raise GloveboxError("--frames needs a node with `source = true` in the pipeline")
-        if record is not None and not any(n.spec.module == "nodes.recorder_node" for n in self.nodes.values()):
-            raise GloveboxError("--record needs a recorder node (module nodes.recorder_node) in the pipeline")
+        if name in plan.enable:
+            enabled = True
+        if plan.only is not None and name not in plan.only:
+            enabled = False
+        if "approval" in kind.__struct_fields__:
+            params["approval"] = self.approval
+        check_params(name, merged_params(spec.params, params), kind)
+        node = ManagedNode(spec=spec, params=params)
+        if not enabled:
+            node.state = "disabled"
+        return node
 
     # -- output ----------------------------------------------------------------------------------
 
@@ -425,9 +405,33 @@ class Supervisor:
     # -- main ------------------------------------------------------------------------------------
 
     def run(self) -> int:
+        """Open the router, supervise until the run ends, stop every node; returns the exit code."""
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGINT, self._on_signal)
             signal.signal(signal.SIGTERM, self._on_signal)
+        session, subscribers = self._open_router()
+        outcome, code = "", 0
+        try:
+            outcome, code = self._supervise()
+        finally:  # say() never raises (a closed stdout must not skip the stop)
+            self.say(f"stopping ({outcome or 'error'})")
+            self.stop_all()
+            self._close_router(session, subscribers)
+            for thread in self._threads:
+                thread.join(timeout=1.0)
+            self.print_table()
+        for (who, action, key), n in sorted(self._denials.items()):
+            self.say(f"access denied {n}x: {who} {action} on {key}")
+        unclean = [n.name for n in self.nodes.values() if n.killed]
+        if code == 0 and unclean:
+            self.say(f"nodes that had to be killed: {', '.join(unclean)}")
+            code = 1
+        self.say(f"done: {outcome} (exit {code})")
+        return code
+
+    def _open_router(self) -> tuple[zenoh.Session, list]:
+        """The router session (TLS and the access policy in secure mode) with the liveliness and status
+        subscribers; says where it listens, the approval policy and the addresses of the nodes."""
         tls = None
         if self.secure:
             from nodes.runtime.zenoh_log import capture_zenoh_log
@@ -449,109 +453,78 @@ class Supervisor:
         self.say(f"approval {self.approval} ({self.approval_why})")
         for line in self.addresses():
             self.say(line)
-        start = time.monotonic()
-        outcome, code = "", 0
-        drain_started: float | None = None
-        table_shown = False
-        last_table = last_running_at = 0.0
-        try:
-            while True:
-                if self._interrupts:
-                    outcome, code = "interrupted", 130
-                    break
-                if self._stop_requested.is_set():
-                    outcome = "stop requested"
-                    break
-                fatal = self._step()
-                if fatal:
-                    outcome, code = fatal, 1
-                    break
-                active = [n for n in self.nodes.values() if n.state not in ("disabled", "completed", "dead")]
-                if not table_shown and active and all(n.state == "running" for n in active):
-                    self.say(f"all nodes running after {time.monotonic() - start:.1f} s")
-                    self.print_table()
-                    table_shown = True
-                    last_table = last_running_at = time.monotonic()
-                elif table_shown and self.table_every_s > 0 and time.monotonic() - last_table >= self.table_every_s:
-                    self.print_table()
-                    last_table = time.monotonic()
-                # --duration counts from the moment every node runs: S seconds of operation, not of start-up.
-                since = last_running_at if table_shown else None
-                if self.duration_s is not None and since is not None and time.monotonic() - since >= self.duration_s:
-                    outcome = f"duration {self.duration_s:g} s reached"
-                    break
-                if self.frames is not None and self._sources_done():
-                    if drain_started is None:
-                        drain_started = time.monotonic()
-                        with self._lock:
-                            for node in self.nodes.values():
-                                node.quiet_streak = 0
-                        self.say("sources done; waiting for the pipeline to go quiet")
-                    elif self._quiet():
-                        outcome = f"{self.frames} frames done"
-                        break
-                    elif time.monotonic() - drain_started > self.drain_timeout_s:
-                        outcome, code = f"pipeline still busy {self.drain_timeout_s:g} s after the sources ended", 1
-                        break
-                time.sleep(self.tick_s)
-        finally:  # say() never raises (a closed stdout must not skip the stop)
-            self.say(f"stopping ({outcome or 'error'})")
-            self.stop_all()
-            for sub in subscribers:
-                sub.undeclare()
-            session.close()
-            if self.secure:
-                from nodes.runtime.zenoh_log import stop_listening
+        return session, subscribers
 
-                stop_listening(self._on_zenoh_log)
-            for thread in self._threads:
-                thread.join(timeout=1.0)
+    def _close_router(self, session: zenoh.Session, subscribers: list) -> None:
+        for sub in subscribers:
+            sub.undeclare()
+        session.close()
+        if self.secure:
+            from nodes.runtime.zenoh_log import stop_listening
+
+            stop_listening(self._on_zenoh_log)
+
+    def _supervise(self) -> tuple[str, int]:
+        """Tick every ``tick_s`` until the run ends; returns (outcome, exit code)."""
+        self._started = time.monotonic()
+        self._running_since: float | None = None  # when every node first ran (the first table)
+        self._last_table = 0.0
+        self._drain_started: float | None = None
+        while True:
+            end = self._tick()
+            if end is not None:
+                return end
+            time.sleep(self.tick_s)
+
+    def _tick(self) -> tuple[str, int] | None:
+        """One tick: (outcome, exit code) when the run ends now (Ctrl-C, a stop request, a fatal node, the
+        duration, the frames drained), else None."""
+        if self._interrupts:
+            return "interrupted", 130
+        if self._stop_requested.is_set():
+            return "stop requested", 0
+        fatal = self._step()
+        if fatal:
+            return fatal, 1
+        self._show_table()
+        # --duration counts from the moment every node runs: S seconds of operation, not of start-up.
+        since = self._running_since
+        if self.duration_s is not None and since is not None and time.monotonic() - since >= self.duration_s:
+            return f"duration {self.duration_s:g} s reached", 0
+        if self.frames is not None and self._sources_done():
+            return self._drained()
+        return None
+
+    def _show_table(self) -> None:
+        """The node table once every active node runs, then every ``table_every_s``."""
+        active = [n for n in self.nodes.values() if n.state not in ("disabled", "completed", "dead")]
+        if self._running_since is None and active and all(n.state == "running" for n in active):
+            self.say(f"all nodes running after {time.monotonic() - self._started:.1f} s")
             self.print_table()
-        for (who, action, key), n in sorted(self._denials.items()):
-            self.say(f"access denied {n}x: {who} {action} on {key}")
-        unclean = [n.name for n in self.nodes.values() if n.killed]
-        if code == 0 and unclean:
-            self.say(f"nodes that had to be killed: {', '.join(unclean)}")
-            code = 1
-        self.say(f"done: {outcome} (exit {code})")
-        return code
+            self._last_table = self._running_since = time.monotonic()
+        elif (self._running_since is not None and self.table_every_s > 0
+              and time.monotonic() - self._last_table >= self.table_every_s):
+            self.print_table()
+            self._last_table = time.monotonic()
+
+    def _drained(self) -> tuple[str, int] | None:
+        """With ``frames``, once the sources are done: the end when every running node reported ``pending == 0``
+        twice since (or a failure after ``drain_timeout_s``), else None."""
+        if self._drain_started is None:
+            self._drain_started = time.monotonic()
+            with self._lock:
+                for node in self.nodes.values():
+                    node.quiet_streak = 0
+            self.say("sources done; waiting for the pipeline to go quiet")
+            return None
+        if self._quiet():
+            return f"{self.frames} frames done", 0
+        if time.monotonic() - self._drain_started > self.drain_timeout_s:
+            return f"pipeline still busy {self.drain_timeout_s:g} s after the sources ended", 1
+        return None
 
 
-def launch(
-    pipeline: str | Path | None = None,
-    *,
-    frames: int | None = None,
-    duration_s: float | None = None,
-    record: str | None = None,
-    namespace: str | None = None,
-    router: str | None = None,
-    sets: list[str] | None = None,
-    only: list[str] | None = None,
-    table_every_s: float = 10.0,
-    secure: str | None = None,
-    approval: str | None = None,
-    enable: list[str] | None = None,
-) -> int:
-    """``glovebox launch``: load ``pipeline`` (the packaged default when None), apply the ``--set
-    NODE.KEY=VALUE`` items, check every node's parameters, run the supervisor; returns its exit code."""
-    if frames is not None and frames <= 0:
-        raise GloveboxError("--frames must be a positive number of frames")
-    if duration_s is not None and duration_s <= 0:
-        raise GloveboxError("--duration must be a positive number of seconds")
-    path = pipeline or default_pipeline_path()
-    supervisor = Supervisor(
-        load_pipeline(path),
-        path,
-        namespace=namespace,
-        router=router,
-        frames=frames,
-        duration_s=duration_s,
-        record=record,
-        overrides=parse_overrides(sets or []),
-        table_every_s=table_every_s,
-        only=only,
-        secure=secure,
-        approval=approval,
-        enable=enable,
-    )
-    return supervisor.run()
+def launch(plan: LaunchPlan) -> int:
+    """``glovebox launch``: run the supervisor on ``plan`` (``LaunchPlan.load`` reads the file and the ``--set``
+    items); returns its exit code."""
+    return Supervisor(plan).run()

@@ -48,11 +48,13 @@ def register(commands, bench) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from nodes.runtime.launch_plan import LaunchPlan
     from nodes.runtime.supervisor import launch
 
     only = [n.strip() for n in args.only.split(",") if n.strip()] if args.only else None
     sets = [*args.set, "operator.execute=true"] if args.execute else args.set
     enable = [name for name, wanted in (("console", args.console), ("foxglove", args.foxglove)) if wanted]
-    return launch(args.pipeline, frames=args.frames, duration_s=args.duration, record=args.record,
-                  namespace=args.namespace, router=args.router, sets=sets, only=only,
-                  table_every_s=args.table_every, approval=args.approval, enable=enable, secure=args.secure)
+    plan = LaunchPlan.load(args.pipeline, sets=sets, frames=args.frames, duration_s=args.duration, record=args.record,
+                           namespace=args.namespace, router=args.router, only=only, table_every_s=args.table_every,
+                           approval=args.approval, enable=enable, secure=args.secure)
+    return launch(plan)
