@@ -20,6 +20,7 @@ from typing import Annotated, Any
 import msgspec
 
 from msgs.codec import encode
+from msgs.errors import GloveboxError
 from msgs.execution import ExecuteRequest, ExecutionReport
 from msgs.header import Header
 from msgs.objects import ObjectList
@@ -186,8 +187,9 @@ class PerceptionView:
             return self.objects
 
 
-class _Refused(Exception):
-    """A pick step's refusal: the report's ``reason``, ``detail`` and extra report fields."""
+class _Refused(GloveboxError):
+    """A pick step's refusal: the report's ``reason``, ``detail`` and extra report fields (caught by
+    ``Executor.pick``, which makes it the report)."""
 
     def __init__(self, reason: str, detail: str, **fields: Any) -> None:
         super().__init__(f"{reason}: {detail}")
@@ -399,7 +401,6 @@ class Executor:
     def back_off(self, trajectory: JointTrajectory, mode: str) -> str:
         """After an abort: open the hand, let it open, and back off along the approach line ("" when it did, else
         why not, as a detail to append)."""
-        from msgs.errors import GloveboxError
         from planner.motion.back_off import back_off_trajectory
 
         node, view, params = self.node, self.view, self.params
@@ -501,7 +502,6 @@ def _predict_stall(node: Node, plan, gripper: GripperState | None):
     the catalog: nothing to check)."""
     if gripper is None or not gripper.object_detected:
         return None
-    from msgs.errors import GloveboxError
     from robots.physics.stall_pattern import expected_for_plan
 
     try:
