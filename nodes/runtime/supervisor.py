@@ -44,7 +44,7 @@ EXIT_REFUSED = 2
 
 
 class Supervisor:
-    """Run ``pipeline`` (see module docstring); ``run()`` returns the exit code."""
+    """Run one ``LaunchPlan`` (see the module docstring); ``run()`` returns the exit code."""
 
     def __init__(self, plan: LaunchPlan | PipelineSpec, pipeline_path: Path | None = None, /, **choices: Any) -> None:
         """Supervise ``plan``. ``Supervisor(spec, path, **choices)`` is short for ``Supervisor(LaunchPlan(
