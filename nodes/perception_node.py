@@ -8,6 +8,11 @@ plane's normal, the objects' axis, points towards the sensor); a cloud without o
 frame with the sensor at its origin (the support plane found in the data) and the objects carry the
 cloud's ``frame_id``.
 
+Before it says ready, the node runs the whole pipeline once per mapped input on a simulated frame like the
+camera's (``nodes.perception_warm_up``: the producer of its input in the pipeline file, its scene, intrinsics and
+pose), so the first real frames find the compiled kernels, the ray cache and the classifier warm; the supervisor
+starts the camera only after that (``after``). Counted as ``warm_ups``.
+
 Each ``ObjectList`` has the depth frame's id as ``header.parent`` and perception's per-stage
 ``timing_ms``; an empty list carries perception's ``reason``. A frame perception cannot process is
 answered with an empty list and the reason, and the node keeps going.
@@ -64,6 +69,7 @@ def main_loop(node: Node, params: PerceptionParams) -> None:
     perception = Perception(model_path=params.model_path or None, min_confidence=params.min_confidence,
                             calibration_path=params.calibration_path or None)
     lock = threading.Lock()  # one Perception, two input ports
+    warm_up(node, perception)
 
     def publish_objects(parent: str, perceive: Callable[[], tuple[str, Any]]) -> None:
         """Publish the objects ``perceive()`` found as (frame id, perception result), parent ``parent``;
@@ -109,6 +115,30 @@ def main_loop(node: Node, params: PerceptionParams) -> None:
         node.subscribe(cfg.input_key("points"), PointCloud, on_points, latest_only=params.drop_stale)
     node.ready()
     node.wait()
+
+
+def warm_up(node: Node, perception: Any) -> None:
+    """``perception.warm_up`` on the view of each camera feeding the node (``nodes.perception_warm_up``), logged
+    with what it cost; a warm-up that fails is logged and the node starts cold rather than not at all."""
+    import time
+
+    from nodes.perception_warm_up import warm_up_views
+
+    views, notes = warm_up_views(node.pipeline, node.cfg)
+    for note in notes:
+        node.log.info("warm-up: %s; warming up on the default Kinect's frame", note)
+    for view in views:
+        started = time.perf_counter()
+        try:
+            result = perception.warm_up(view)
+        except Exception as exc:  # a warm-up is an optimisation: its failure must not keep perception down
+            node.count("errors")
+            node.log.exception("warm-up on %s failed: %s", view.source, exc)
+            continue
+        node.count("warm_ups")
+        node.log.info("warmed up on a simulated %s frame of %s in %.0f ms (%d objects; first frame's stages: %s)",
+                      view.kind, view.source, (time.perf_counter() - started) * 1e3, len(result.objects),
+                      " ".join(f"{k}={v:.0f}" for k, v in result.timing_ms.items()))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import msgspec
 import numpy as np
@@ -64,6 +65,9 @@ from perception.stage_timer import StageTimer
 from perception.support_plane import find_support_plane, floor_plane, plane_frame, support_extent, support_plane
 from robots.catalog import Catalog, default_catalog
 from robots.glovebox import GloveboxConfig
+
+if TYPE_CHECKING:
+    from perception.warm_up_view import WarmUpView
 
 __all__ = ["Cluster", "OccupancyGrid", "Perception", "PerceptionResult", "find_support_plane", "plane_frame"]
 
@@ -120,6 +124,27 @@ class Perception:
         self._rays = DepthRays()
         warm_up()  # numba compile / cache load of the fit kernels here, not in the first frame
         warm_up_cloud_kernels()
+        self.warm_ups = 0  # how many times ``warm_up`` ran the whole pipeline
+
+    def warm_up(self, view: WarmUpView | None = None) -> PerceptionResult:
+        """Run the whole pipeline once on a simulated frame of ``view`` (``perception.warm_up_view``; None: the
+        default Kinect's), as a node does with a camera's frame: ``from_depth``, or for ``points`` the cloud moved
+        into the base frame when the view has a pose (``sensor_input.points_in_base_frame``) and ``from_points``.
+        What a first frame pays once is paid here: numba's compiles for the frame's own argument types, the ray
+        cache of these intrinsics and pose, the first calls of the classifier and the fits. Returns that frame's
+        result (its ``timing_ms`` is the cold cost)."""
+        from perception.sensor_input import points_in_base_frame
+        from perception.warm_up_view import WarmUpView, optical_frame_cloud, simulated_frame
+
+        view = view or WarmUpView()
+        frame = simulated_frame(view)
+        if view.kind == "depth":
+            result = self.from_depth(frame.depth_mm, frame.intrinsics, frame.camera_pose)
+        else:
+            points, sensor, _ = points_in_base_frame(optical_frame_cloud(frame), view.camera_pose)
+            result = self.from_points(points, sensor_origin_m=sensor)
+        self.warm_ups += 1
+        return result
 
     # ---- depth frames (known camera pose) ----------------------------------------------------
     def from_depth(self, depth_mm: np.ndarray, intrinsics: CameraIntrinsics, camera_pose: Pose,

@@ -45,6 +45,7 @@ from msgs.status import NodeStatus
 from nodes.runtime import rpc
 from nodes.runtime.config import NodeConfig, add_common_args, config_from_args, pipeline_for
 from nodes.runtime.params import NodeParams, check_params
+from nodes.runtime.pipeline_file import PipelineSpec
 from nodes.runtime.port_workers import FifoWorker, LatestValueWorker
 from nodes.runtime.session import open_zenoh
 
@@ -70,10 +71,14 @@ def open_session(cfg: NodeConfig) -> zenoh.Session:
 class Node:
     """A running node (see the module docstring). Use as ``with Node(cfg) as node: ...``."""
 
-    def __init__(self, cfg: NodeConfig, install_signals: bool = True, session: Any = None) -> None:
+    def __init__(self, cfg: NodeConfig, install_signals: bool = True, session: Any = None,
+                 pipeline: PipelineSpec | None = None) -> None:
         """``session``: a session object to use instead of opening one from ``cfg`` (with the Zenoh
-        session API; the tests' in-process harness passes its own, so node logic runs without a router)."""
+        session API; the tests' in-process harness passes its own, so node logic runs without a router).
+        ``pipeline``: the whole pipeline file the node was started from (what the nodes it talks to are, e.g.
+        the camera perception warms up for); None when it was not started from one."""
         self.cfg = cfg
+        self.pipeline = pipeline
         self._given_session = session
         self.name = cfg.name
         self.ns = cfg.namespace
@@ -167,7 +172,9 @@ class Node:
             self.stopping.set()
 
     def ready(self) -> None:
-        """Declare the liveliness token: the node now serves. Call after declaring ports."""
+        """Declare the liveliness token: the node now serves. Call after declaring ports and after any warm-up
+        (first compiles, caches), so that "ready" means it keeps up from its first input: the supervisor starts
+        the nodes ``after`` it, a camera among them, only then."""
         assert self.session is not None, "use Node as a context manager"
         self._token = self.session.liveliness().declare_token(keys.node_liveliness(self.ns, self.name))
         self.state = "running"
@@ -472,7 +479,7 @@ def run_node(
 
             cfg.params["approval"] = approval_policy(pipeline)[0]
         params = check_params(cfg.name, cfg.params, params_type)
-        with Node(cfg) as node:
+        with Node(cfg, pipeline=pipeline) as node:
             main(node, params)
     except GloveboxError as exc:
         logging.getLogger(f"glovebox.{name}").error("%s", exc)
