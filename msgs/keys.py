@@ -78,6 +78,11 @@ def robot_stop(ns: str) -> str:
     return f"{ns}/robot/stop"
 
 
+def robot_release(ns: str) -> str:
+    """HoldRelease: let a trajectory held by the robot's ``hold_at`` go on."""
+    return f"{ns}/robot/release"
+
+
 def robot_joint_states(ns: str) -> str:
     """JointState, published at ≥ 50 Hz."""
     return f"{ns}/robot/joint_states"

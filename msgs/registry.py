@@ -10,7 +10,16 @@ from msgs.ik import IKBatchRequest, IKBatchResult
 from msgs.objects import ObjectList
 from msgs.operator import Approval, PlanCommand, PlanRejection, Proposal, ProposalList, ProposalListRequest
 from msgs.pick_outcome import PickOutcome
-from msgs.robot import ExecutionResult, GripperCommand, GripperState, JointState, JointTrajectory, SimTruth, StopCommand
+from msgs.robot import (
+    ExecutionResult,
+    GripperCommand,
+    GripperState,
+    HoldRelease,
+    JointState,
+    JointTrajectory,
+    SimTruth,
+    StopCommand,
+)
 from msgs.status import NodeStatus
 
 # (pattern relative to the namespace, schema); "*" matches exactly one key chunk.
@@ -30,6 +39,7 @@ _TABLE: list[tuple[str, type]] = [
     ("robot/trajectory", JointTrajectory),
     ("robot/gripper", GripperCommand),
     ("robot/stop", StopCommand),
+    ("robot/release", HoldRelease),
     ("robot/joint_states", JointState),
     ("robot/gripper_state", GripperState),
     ("robot/result", ExecutionResult),

@@ -82,6 +82,14 @@ class StopCommand(msgspec.Struct, forbid_unknown_fields=True, kw_only=True, froz
     why: str = ""
 
 
+class HoldRelease(msgspec.Struct, forbid_unknown_fields=True, kw_only=True, frozen=True):
+    """Let the running trajectory go on past the segment a simulated robot holds it at (the robot node's
+    ``hold_at``), or, sent before it got there, through it. ``by``: who released it."""
+
+    header: Header
+    by: str = ""
+
+
 class JointState(msgspec.Struct, forbid_unknown_fields=True, kw_only=True, frozen=True):
     """Where the arm is: ``position`` and ``velocity`` (rad, rad/s) of ``names``; ``trajectory_id`` and ``t`` (s
     into it) while one runs, "" and 0 otherwise."""

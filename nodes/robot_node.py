@@ -11,6 +11,8 @@ the simulated camera renders, parameter ``scene``). A stop is handled on its own
 between two ticks and the joint state after it shows the arm holding. While a trajectory runs the node counts one
 ``pending`` item, so ``glovebox launch --frames N`` does not end the run mid-motion.
 
+With ``hold_at`` a trajectory waits at the start of that segment until released (port ``release``) or stopped.
+
 Real-time factor: the node measures, per trajectory, the simulated seconds its source advanced per wall second
 spent stepping it (``rtf``: > 1 is headroom, < 1 the source cannot keep real time) and per wall second elapsed
 (``kept``: 1.0 when the motion ran in real time), and logs both with the trajectory's end.
@@ -22,11 +24,11 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Annotated
+from typing import Annotated, Literal
 
 import msgspec
 
-from msgs.robot import ExecutionResult, GripperCommand, JointTrajectory, StopCommand
+from msgs.robot import ExecutionResult, GripperCommand, HoldRelease, JointTrajectory, StopCommand
 from nodes.runtime.node import Node, exit_process, run_node
 from nodes.runtime.params import NodeParams
 
@@ -44,6 +46,12 @@ class RobotParams(NodeParams):
     """Joint and gripper states per second (Hz), on an absolute schedule; the clock of the motion."""
     scene: str = ""
     """Scene TOML whose objects the simulated arm can pick ("" = perception's default scene, as the camera)."""
+    hold_at: Literal["", "transit", "approach", "close", "lift", "retreat"] = ""
+    """A segment name ("" = never hold): each trajectory that has it runs to its start and waits there
+    (``robots.trajectory_hold``), the arm still and its states published with the trajectory running, until a
+    ``HoldRelease`` on port ``release`` lets it go on (one sent earlier lets it through) or a stop abandons it. For
+    looking at a pick before the hand goes in, and for stopping a motion known to be running. The executor waits
+    ``running_wait_s`` for a trajectory the robot still runs: give it enough for the look."""
     physics: dict[str, dict[str, float]] = {}
     """Source physics: per-object overrides of the catalog's values, {name = {mass_kg = KG, friction = MU}} (for
     experiments and tests that must see a grasp fail): ``--set 'robot.physics={small_can={friction=0.02}}'``."""
@@ -103,6 +111,7 @@ def scene_objects(scene_path: str, relative_to=None) -> dict:
 
 def main_loop(node: Node, params: RobotParams) -> None:
     from robots.robot_source import open_robot_source
+    from robots.trajectory_hold import TrajectoryHold
     from robots.world_truth import has_truth, sim_truth
 
     cfg = node.cfg
@@ -113,6 +122,8 @@ def main_loop(node: Node, params: RobotParams) -> None:
     lock = threading.Lock()
     running = {"busy": False}
     clock = RealTimeFactor()
+    hold = TrajectoryHold(params.hold_at) if params.hold_at else None
+    told = {"holding": False}  # the hold was logged for the running trajectory
 
     def publish_states() -> None:
         now = time.time_ns()
@@ -126,6 +137,8 @@ def main_loop(node: Node, params: RobotParams) -> None:
         if result is None:
             return
         node.publish(result_key, node.stamp(result))
+        if hold is not None:
+            hold.end()
         node.count("succeeded" if result.success else f"ended_{result.reason}")
         node.log.info("trajectory %s: %s %s", result.trajectory_id, result.reason, result.detail)
         if running["busy"]:
@@ -144,6 +157,9 @@ def main_loop(node: Node, params: RobotParams) -> None:
                 node.publish(result_key, node.stamp(refusal))
                 return
             running["busy"] = True
+            if hold is not None:
+                hold.begin(trajectory)
+                told["holding"] = False
             clock.start()
             node.count("pending")
             node.log.info("executing trajectory %s (%d points, %.2f s) for %s", trajectory.id,
@@ -155,6 +171,16 @@ def main_loop(node: Node, params: RobotParams) -> None:
             finished(source.stop(command.by, command.why, time.time_ns()))
             publish_states()  # the halt shows at once, not a tick later
 
+    def on_release(release: HoldRelease) -> None:
+        with lock:
+            if hold is None or not hold.release():
+                node.count("releases_ignored")
+                node.log.warning("hold release by %s: %s", release.by or "-",
+                                 "no hold_at set" if hold is None else "no trajectory running")
+                return
+            node.count("releases")
+            node.log.info("trajectory %s released by %s", hold.trajectory_id, release.by or "-")
+
     def on_gripper(command: GripperCommand) -> None:
         with lock:
             why = source.gripper(command)
@@ -165,7 +191,12 @@ def main_loop(node: Node, params: RobotParams) -> None:
     node.subscribe(cfg.input_key("trajectory"), JointTrajectory, on_trajectory)
     node.subscribe(cfg.input_key("stop"), StopCommand, on_stop)
     node.subscribe(cfg.input_key("gripper"), GripperCommand, on_gripper)
-    node.log.info("source %s at %g Hz", params.source, params.rate_hz)
+    if cfg.has_input("release"):
+        node.subscribe(cfg.input_key("release"), HoldRelease, on_release)
+    elif hold is not None:
+        node.log.warning("hold_at %s without a release port: held trajectories end only by a stop", params.hold_at)
+    node.log.info("source %s at %g Hz%s", params.source, params.rate_hz,
+                  f", holding each trajectory at the start of {params.hold_at}" if hold is not None else "")
     node.ready()
     period = 1.0 / params.rate_hz
     start = last = time.monotonic()
@@ -174,6 +205,13 @@ def main_loop(node: Node, params: RobotParams) -> None:
         now = time.monotonic()
         with lock:
             dt = min(now - last, MAX_STEP_S)
+            if hold is not None and source.busy:
+                dt = hold.advance(dt)  # 0 while held: the source's clock stands still
+                if hold.holding and not told["holding"]:
+                    told["holding"] = True
+                    node.count("holds")
+                    node.log.info("trajectory %s held at the start of %s (%.2f s into it) until released or stopped",
+                                  hold.trajectory_id, hold.segment, hold.at_s)
             stepped = time.perf_counter()
             ended = source.step(dt, time.time_ns())
             clock.add(dt, time.perf_counter() - stepped)
