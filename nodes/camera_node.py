@@ -94,6 +94,7 @@ def main_loop(node: Node, params: CameraParams) -> None:
     period = 1.0 / rate_hz
     start = last_at = time.monotonic()
     index = 0
+    busy_s = 0.0  # seconds spent making and publishing frames (not waiting for the schedule)
     try:
         stream = source.frames()
         while not node.stopping.is_set() and (frames <= 0 or index < frames):
@@ -107,6 +108,7 @@ def main_loop(node: Node, params: CameraParams) -> None:
                 if source.remove_object(name, near):
                     truth = source.truth() if truth is not None else None
                     node.log.info("%s picked up: no longer rendered", name)
+            made = time.monotonic()
             frame = next(stream, None)
             if frame is None:
                 node.log.info("source ended after %d frames", index)
@@ -120,6 +122,7 @@ def main_loop(node: Node, params: CameraParams) -> None:
                 node.publish(truth_key, ObjectList(header=node.header(parent=header.id), objects=truth))
             node.count("frames")
             index += 1
+            busy_s += time.monotonic() - made
             delay = start + index * period - time.monotonic()
             if delay > 0:
                 node.stopping.wait(delay)
@@ -133,6 +136,11 @@ def main_loop(node: Node, params: CameraParams) -> None:
         node.log.info("published %d frames, done (%s)", index, rate)
     else:
         node.log.info("published %d frames (%s)", index, rate)
+    if index > 1 and elapsed > 0 and (index - 1) / elapsed < 0.9 * rate_hz:
+        # said, not hidden: consumers saw fewer frames per second than the pipeline file asks for
+        node.log.warning("asked for %g Hz but achieved %.1f Hz: making and publishing a frame took %.0f ms on average "
+                         "(period %.0f ms); the CPU is shared or the source is slow", rate_hz,
+                         (index - 1) / elapsed, busy_s / index * 1e3, period * 1e3)
 
 
 def main(argv: list[str] | None = None) -> int:
