@@ -93,10 +93,13 @@ def click(driver, label: str) -> None:
     button.click()
 
 
+# the whole test's ceiling: each of its browser calls waits for a page rendering WebGL in software, which on a
+# loaded 2-core machine took minutes in all (more than pytest-timeout's default 300 s)
+@pytest.mark.timeout(6 * PATIENCE_S)
 def test_console_in_chromium_lists_approves_stops_mid_motion_and_shows_the_pick(browser, model_path, tmp_path):
     port = free_port()
     launch = Launch("--approval", "operator", "--execute", "--console", "--set", f"console.port={port}",
-                    "--set", "camera.rate_hz=10.0", "--set", 'robot.hold_at="approach"',
+                    "--set", "camera.rate_hz=5.0", "--set", 'robot.hold_at="approach"',
                     "--set", f"executor.running_wait_s={PATIENCE_S}", "--table-every", "0", model=model_path)
     heard: list = []
     joints: list[tuple[list[float], str]] = []
