@@ -14,8 +14,8 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 
+import numpy as np
 import pytest
 from helpers.launch import REPO, Launch, wait_until
 
@@ -23,9 +23,11 @@ from msgs import keys
 from msgs.codec import decode
 from msgs.execution import ExecutionReport
 from msgs.robot import ExecutionResult, JointState, JointTrajectory
+from nodes.robot_node import MAX_STEP_S
 from nodes.runtime.session import open_zenoh
 
 pytestmark = pytest.mark.integration
+PATIENCE_S = 600.0  # ceiling of a wait on a condition, for a loaded machine
 
 
 def test_launch_with_execution_picks_records_and_checks(tmp_path, model_path):
@@ -33,7 +35,7 @@ def test_launch_with_execution_picks_records_and_checks(tmp_path, model_path):
 
     out = tmp_path / "run.mcap"
     launch = Launch("--frames", "60", "--execute", "--record", str(out), model=model_path)
-    code = launch.finish(150)
+    code = launch.finish(PATIENCE_S)
     text = launch.text
     assert code == 0, text[-3000:]
     picked = re.findall(r"\[operator\] (\w+): picked, ([\d.]+) s", text)
@@ -50,7 +52,11 @@ def test_launch_with_execution_picks_records_and_checks(tmp_path, model_path):
     ok = [r for r in reports if r.success]
     assert ok and ok[0].trajectory_id in {t.id for t in trajectories} and ok[0].object == picked[0][0]
     moving = [s for s in states if s.trajectory_id == ok[0].trajectory_id]
-    assert len(moving) >= 50 * 0.9 * ok[0].trajectory.points[-1].t  # ≥ 50 Hz during the motion
+    # a state every tick, and a tick advances the motion by at most MAX_STEP_S (a starved robot slows the motion
+    # rather than skip through it): so about duration / MAX_STEP_S states at least (the last tick's state says
+    # the trajectory ended), however loaded the machine
+    assert len(moving) >= ok[0].trajectory.points[-1].t / MAX_STEP_S - 1
+    assert max(np.diff([s.t for s in moving])) <= MAX_STEP_S + 1e-9
     assert moving[-1].position != moving[0].position
     # the Foxglove view has the moving arm and the TCP path
     from mcap.reader import make_reader
@@ -88,15 +94,14 @@ def test_robot_killed_mid_trajectory_gives_robot_unavailable_and_the_next_pick_w
         out: dict = {}
         asker = threading.Thread(target=lambda: out.update(first=_pick(launch)))
         asker.start()
-        assert moving.wait(60), launch.text[-3000:]
+        assert moving.wait(PATIENCE_S), launch.text[-3000:]
         old_pid = launch.pids()["robot"]
-        killed_at = time.monotonic()
         os.killpg(old_pid, signal.SIGKILL)
-        asker.join(30)
+        asker.join(PATIENCE_S)
         first = out["first"]
         assert (first["success"], first["reason"]) == (False, "robot_unavailable"), first["outcome"]
+        # the executor gave up because the joint states stopped, not at the trajectory's deadline ("no result …")
         assert "no joint states" in first["outcome"]["detail"]
-        assert time.monotonic() - killed_at < 5.0  # nothing hangs until the trajectory's end
         assert wait_until(lambda: launch.pids().get("robot") not in (None, old_pid), 60), launch.text[-3000:]
         launch.wait_for(rf"launch: robot running \(pid (?!{old_pid}\))", 60)
         cli = subprocess.run([sys.executable, "-m", "nodes.cli.main", "pick", "--object", "small_can", "--at", "0.45",

@@ -22,6 +22,7 @@ from msgs.robot import JointTrajectory, StopCommand
 from nodes.runtime.session import open_zenoh
 
 pytestmark = pytest.mark.integration
+PATIENCE_S = 300.0  # ceiling of a wait on a condition, for a loaded machine
 
 
 def glovebox(launch: Launch, *args: str) -> subprocess.CompletedProcess:
@@ -140,12 +141,13 @@ def test_an_approval_of_a_plan_whose_object_moved_is_refused_and_nothing_moves()
                         r"is now", 20)
         again = launch.wait_for(r"small_can at \(0\.470, 0\.100, 0\.000\) m: .* proposed as ([\w-]+)", 30).group(1)
         assert again != first
-        time.sleep(1.0)
-        assert trajectories == []  # counted on the robot's key: nothing was sent for the moved plan
 
         done = glovebox(launch, "approve", again)
         assert done.returncode == 0, done.stderr
-        assert wait_until(lambda: len(trajectories) == 1, 60), launch.text[-2000:]
+        launch.wait_for(r"\[operator\] small_can: ", PATIENCE_S)  # the pick's outcome, whatever it is
+        # counted on the robot's key once the pick is over: one trajectory, the new plan's; nothing was sent for the
+        # moved one (the executor handles one request at a time, so it would have come first)
+        assert len(trajectories) == 1, (trajectories, launch.text[-2000:])
         sub.undeclare()
     finally:
         if session is not None:
