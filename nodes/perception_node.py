@@ -1,23 +1,14 @@
-"""Perception node: depth frames (port ``depth``) or point clouds (port ``points``) in — whichever of the
-two the pipeline file maps, at least one — identified objects out (port ``objects``) via
-``perception.pipeline.Perception``.
+"""Perception node: depth frames (port ``depth``) or point clouds (port ``points``), whichever the pipeline
+file maps, in; identified objects (port ``objects``) out, via ``perception.pipeline.Perception``.
 
-A cloud with a ``camera_pose`` is moved into the robot base frame first (p_base = R p + t), so its
-objects are in ``base_link`` like a depth frame's, and perception is told the sensor is at t (the support
-plane's normal, the objects' axis, points towards the sensor); a cloud without one is perceived in its own
-frame with the sensor at its origin (the support plane found in the data) and the objects carry the
-cloud's ``frame_id``.
+A cloud with a ``camera_pose`` is moved into the base frame first (p_base = R p + t, the sensor at t); one
+without is perceived in its own frame (sensor at its origin) and its objects carry the cloud's ``frame_id``.
+Before saying ready the node warms up: the whole pipeline once per mapped input on a simulated frame like the
+camera's (``nodes.perception_warm_up``), so the first real frames find kernels and caches warm (``warm_ups``).
 
-Before it says ready, the node runs the whole pipeline once per mapped input on a simulated frame like the
-camera's (``nodes.perception_warm_up``: the producer of its input in the pipeline file, its scene, intrinsics and
-pose), so the first real frames find the compiled kernels, the ray cache and the classifier warm; the supervisor
-starts the camera only after that (``after``). Counted as ``warm_ups``.
-
-Each ``ObjectList`` has the depth frame's id as ``header.parent`` and perception's per-stage
-``timing_ms``; an empty list carries perception's ``reason``. A frame perception cannot process is
-answered with an empty list and the reason, and the node keeps going.
-
-Parameters: ``PerceptionParams``.
+Each ``ObjectList`` has the frame's id as ``header.parent`` and perception's per-stage ``timing_ms``; an empty
+list carries the ``reason``. A frame perception cannot process gets an empty list with the reason, and the
+node keeps going. Parameters: ``PerceptionParams``.
 """
 
 from __future__ import annotations

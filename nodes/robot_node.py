@@ -2,20 +2,15 @@
 ``trajectory``), a ``GripperCommand`` (``gripper``) and a ``StopCommand`` (``stop``), and gives ``JointState``
 (``joint_states``) and ``GripperState`` (``gripper_state``) every tick at ``rate_hz`` (≥ 50 Hz, moving or not) and
 one ``ExecutionResult`` per trajectory (``result``): its refusal at once, ``stopped`` on a stop, or how it ended.
-A simulated source also gives, with port ``sim_truth`` mapped, a ``SimTruth`` every tick (every object's pose, the
-held object's contacts and slip: robots/world_truth.py), what a real robot cannot tell.
+A simulated source also gives a ``SimTruth`` every tick with port ``sim_truth`` mapped (robots/world_truth.py).
 
-The robot is a source (``robots.robot_source``, parameter ``source``): ``kinematic`` is the simulated arm of
-``robots/simulated_arm.py``, which carries the object it closed on (the world's objects come from the scene file
-the simulated camera renders, parameter ``scene``). A stop is handled on its own port's thread, so it halts the arm
-between two ticks and the joint state after it shows the arm holding. While a trajectory runs the node counts one
-``pending`` item, so ``glovebox launch --frames N`` does not end the run mid-motion.
-
-With ``hold_at`` a trajectory waits at the start of that segment until released (port ``release``) or stopped.
-
-Real-time factor: the node measures, per trajectory, the simulated seconds its source advanced per wall second
-spent stepping it (``rtf``: > 1 is headroom, < 1 the source cannot keep real time) and per wall second elapsed
-(``kept``: 1.0 when the motion ran in real time), and logs both with the trajectory's end.
+The robot is a source (``robots.robot_source``, parameter ``source``): ``kinematic`` is the simulated arm
+(robots/simulated_arm.py; its objects come from the camera's scene file, parameter ``scene``). A stop is handled on
+its own port's thread, so it halts the arm between two ticks. A running trajectory counts one ``pending`` item, so
+``glovebox launch --frames N`` does not end the run mid-motion. With ``hold_at`` a trajectory waits at the start of
+that segment until released (port ``release``) or stopped. Per trajectory the node logs its real-time factor:
+simulated seconds per wall second spent stepping (``rtf``, < 1: the source cannot keep real time) and per wall
+second elapsed (``kept``, 1.0: the motion ran in real time).
 
 Parameters: ``RobotParams``.
 """
