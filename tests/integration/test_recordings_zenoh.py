@@ -22,6 +22,7 @@ from recordings.mcap_writer import McapRecordWriter
 from recordings.salvage import salvage
 
 pytestmark = pytest.mark.integration
+PATIENCE_S = 120.0  # ceiling of a wait on a condition, for a loaded machine
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -50,7 +51,7 @@ def glovebox(*args: str) -> subprocess.Popen:
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
 
 
-def wait_alive(session, ns: str, name: str, proc: subprocess.Popen, timeout_s: float = 15.0) -> None:
+def wait_alive(session, ns: str, name: str, proc: subprocess.Popen, timeout_s: float = PATIENCE_S) -> None:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if list(session.liveliness().get(f"{ns}/nodes/{name}", timeout=0.5)):
@@ -61,7 +62,7 @@ def wait_alive(session, ns: str, name: str, proc: subprocess.Popen, timeout_s: f
     raise AssertionError(f"{name} never became alive")
 
 
-def wait_recorded(session, ns: str, n: int, timeout_s: float = 15.0) -> None:
+def wait_recorded(session, ns: str, n: int, timeout_s: float = PATIENCE_S) -> None:
     """Until the recorder's status says it wrote ``n`` samples (its own statuses not among them: only
     for recordings whose --keys leave out ``status/*``)."""
     from msgs.codec import decode
@@ -152,7 +153,8 @@ def test_recorder_killed_hard_leaves_a_file_salvage_recovers(router, tmp_path):
     try:
         wait_alive(session, ns, "record", proc)
         sent = [m for m in publish(session, ns, 300) if "/camera/" in m[0]]
-        time.sleep(1.5)  # older than one second at the kill: must all be on disk
+        wait_recorded(session, ns, len(sent))  # all received (--keys camera/**: no statuses among them)...
+        time.sleep(1.5)  # ...and older than one second at the kill: the recorder's promise is that they are on disk
         os.killpg(proc.pid, signal.SIGKILL)
         proc.communicate(timeout=10)
     finally:
@@ -218,7 +220,7 @@ def test_replay_loops_until_interrupted(router, tmp_path):
     sub = session.declare_subscriber(f"{ns}/camera/**", lambda s: received.append(s.payload.to_bytes()))
     proc = glovebox("replay", str(path), "--config", str(config), "--loop", "--no-progress")
     try:
-        deadline = time.monotonic() + 20
+        deadline = time.monotonic() + PATIENCE_S
         while len(received) < 15 and time.monotonic() < deadline:
             time.sleep(0.02)
         os.killpg(proc.pid, signal.SIGINT)
