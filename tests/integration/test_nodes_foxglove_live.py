@@ -26,6 +26,7 @@ from msgs.robot import JointState
 from nodes.runtime.session import open_zenoh
 
 pytestmark = pytest.mark.integration
+PATIENCE_S = 120.0  # ceiling of a wait on a condition, for a loaded machine; each wait ends once it holds
 
 SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
 WANT_FRAMES = {"kinect", "arm/link_s", "arm/gripper_tcp"}
@@ -92,8 +93,8 @@ def test_foxglove_client_receives_cloud_and_tf_from_the_live_node():
                     "--set", "camera.rate_hz=10.0", "--table-every", "0")
     session = None
     try:
-        launch.wait_for(rf"launch: Foxglove live on ws://127.0.0.1:{port}", 30)
-        launch.wait_for(r"all nodes running", 60)
+        launch.wait_for(rf"launch: Foxglove live on ws://127.0.0.1:{port}", PATIENCE_S)
+        launch.wait_for(r"all nodes running", PATIENCE_S)
         ns = launch.namespace
         topics = {name: f"{ns}/view/{name}" for name in ("cloud", "objects", "grasps", "tf")}
         session = open_zenoh("client", [launch.router])
@@ -110,7 +111,7 @@ def test_foxglove_client_receives_cloud_and_tf_from_the_live_node():
 
             task = asyncio.create_task(robot())
             try:
-                return await watch(f"ws://127.0.0.1:{port}", topics, want_frames=WANT_FRAMES, timeout_s=30)
+                return await watch(f"ws://127.0.0.1:{port}", topics, want_frames=WANT_FRAMES, timeout_s=PATIENCE_S)
             finally:
                 task.cancel()
 
@@ -119,7 +120,7 @@ def test_foxglove_client_receives_cloud_and_tf_from_the_live_node():
         cloud_channel = seen["channels"][topics["cloud"]]
         assert (cloud_channel["encoding"], cloud_channel["schemaName"]) == ("protobuf", "foxglove.PointCloud")
         assert seen["channels"][topics["tf"]]["schemaName"] == "foxglove.FrameTransforms"
-        assert seen["clouds"], f"no cloud in 30 s: {len(seen['tf'])} tf, {seen.get('other')}"
+        assert seen["clouds"], f"no cloud in {PATIENCE_S:g} s: {len(seen['tf'])} tf, {seen.get('other')}"
         cloud = seen["clouds"][0]
         assert cloud.frame_id == "base_link" and cloud.point_stride == 12
         n = len(cloud.data) // 12
