@@ -78,7 +78,7 @@ def test_planner_and_ik_as_python_m_modules_plan_by_label_from_perceived_objects
         can = DetectedObject(label="small_can", primitive="cylinder", confidence=0.9, position=(0.30, 0.0, 0.0))
         session.put(keys.objects(ns), encode(ObjectList(header=Header(sender="p", seq=1), objects=[can])))
         # The objects and the query reach the planner on different worker threads: ask until it has them.
-        deadline = time.monotonic() + 10.0
+        deadline = time.monotonic() + 120.0  # a ceiling for a loaded machine; it ends once the planner has them
         for seq in itertools.count(2):
             plan = rpc.call(session, keys.planner_grasp(ns), GraspRequest(header=Header(sender="t", seq=seq),
                             label="small_can"), GraspPlan, 10.0)

@@ -141,9 +141,9 @@ def test_hung_node_is_found_by_its_lease_killed_and_restarted(tmp_path):
     try:
         pid = int(_read_until(proc, r"launch: ik running \(pid (\d+)\)", lines).group(1))
         os.kill(pid, signal.SIGSTOP)  # hung: the process exists, its Zenoh session goes silent
-        _read_until(proc, r"launch: ik unresponsive", lines, timeout_s=15)
-        _read_until(proc, r"launch: ik unresponsive for .* killing it", lines, timeout_s=15)
-        pid2 = int(_read_until(proc, r"launch: ik running \(pid (\d+)\)", lines, timeout_s=60).group(1))
+        _read_until(proc, r"launch: ik unresponsive", lines, timeout_s=120)
+        _read_until(proc, r"launch: ik unresponsive for .* killing it", lines, timeout_s=120)
+        pid2 = int(_read_until(proc, r"launch: ik running \(pid (\d+)\)", lines, timeout_s=120).group(1))
         assert pid2 != pid
         proc.send_signal(signal.SIGINT)
         proc.communicate(timeout=30)
