@@ -70,8 +70,10 @@ def stop_key(ns: str) -> str:
 
 
 def operator_command_keys(ns: str) -> list[str]:
-    """What the people's tools publish: approvals, rejections, "plan this again", and the stop."""
-    return [keys.operator_approvals(ns), keys.operator_rejections(ns), keys.operator_plan(ns), keys.robot_stop(ns)]
+    """What the people's tools publish: approvals, rejections, "plan this again", the stop and the release of a
+    held trajectory (``glovebox release``)."""
+    return [keys.operator_approvals(ns), keys.operator_rejections(ns), keys.operator_plan(ns), keys.robot_stop(ns),
+            keys.robot_release(ns)]
 
 
 class AclError(GloveboxError):

@@ -5,7 +5,7 @@ while the arm runs the pick, then approves the next proposal and sees it picked 
 
 The robot holds each trajectory at the start of its approach (``robot.hold_at``), so the Stop click meets a
 trajectory known to be running however slow the machine: no race with the pick's end. The second trajectory is let
-through by a ``HoldRelease``. Every wait is on a condition, with ``PATIENCE_S`` as the ceiling of a stalled run.
+through by ``glovebox release``. Every wait is on a condition, with ``PATIENCE_S`` as the ceiling of a stalled run.
 
 ``GLOVEBOX_CONSOLE_SCREENSHOT=docs/console.png`` also saves the screenshot there (how docs/console.png is made).
 """
@@ -16,6 +16,8 @@ import os
 import re
 import shutil
 import socket
+import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -23,13 +25,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers.launch import Launch, wait_until
+from helpers.launch import REPO, Launch, wait_until
 
 from msgs import keys
-from msgs.codec import decode, encode
-from msgs.header import Header
+from msgs.codec import decode
 from msgs.operator import Approval
-from msgs.robot import ExecutionResult, HoldRelease, JointState, StopCommand
+from msgs.robot import ExecutionResult, JointState, StopCommand
 from nodes.runtime.session import open_zenoh
 
 pytestmark = pytest.mark.integration
@@ -188,7 +189,11 @@ def test_console_in_chromium_lists_approves_stops_mid_motion_and_shows_the_pick(
 
         assert wait_until(second_approval, PATIENCE_S), text_of(browser, "gb-action")
         assert wait_until(lambda: any(tid not in ("", held) for _q, tid in list(joints)), PATIENCE_S)
-        session.put(keys.robot_release(launch.namespace), encode(HoldRelease(header=Header(sender="test"), by="test")))
+        released = subprocess.run([sys.executable, "-m", "nodes.cli.main", "release", "--connect", launch.router,
+                                   "--namespace", launch.namespace, "--by", "tester"], cwd=REPO, capture_output=True,
+                                  text=True, timeout=PATIENCE_S)
+        assert released.returncode == 0 and "release sent as operator:tester" in released.stdout, released.stderr
+        launch.wait_for(r"trajectory \S+ released by operator:tester", PATIENCE_S)
         assert wait_until(lambda: ": picked" in text_of(browser, "gb-execution"), PATIENCE_S), \
             (text_of(browser, "gb-execution"), launch.text[-3000:])
         # ...and, after the hold, the pick's outcome (the executor's PickOutcome on pick/outcome)
