@@ -58,89 +58,127 @@ PARAMS = CameraParams
 _SOURCE_FIELDS = ("source", "scene", "seed", "sim", "file", "realsense")
 
 
-def main_loop(node: Node, params: CameraParams) -> None:
-    from perception.camera_sources import open_source_from_node_params
-    from perception.camera_sources.messages import frame_to_message, message_port, optical_frame_id
+class Camera:
+    """The node's state around one camera source: the source, its ground truth (simulated sources), the picked
+    objects still to take out of the scene and the latest world placements. One method per input, per frame and
+    for the closing report."""
 
-    cfg = node.cfg
-    camera_id, rate_hz, frames = params.camera_id, params.rate_hz, params.frames
-    # the source sees the keys the file gave (as before typed parameters), not every default
-    source_params = {k: getattr(params, k) for k in _SOURCE_FIELDS if k in cfg.params}
-    source = open_source_from_node_params(source_params, relative_to=cfg.pipeline_dir)
-    truth = source.truth() if params.truth and hasattr(source, "truth") else None
-    truth_key = cfg.output_key("truth") if truth is not None else ""
-    held: dict[str, tuple[float, float] | None] = {}  # picked objects not yet taken out of the scene
-    removed: set[str] = set()
-    world: dict = {}  # the latest SimTruth's floor placements, applied before the next frame
-    if cfg.has_input("sim_truth") and hasattr(source, "show_world"):
-        from msgs.robot import SimTruth
+    def __init__(self, node: Node, params: CameraParams) -> None:
+        from perception.camera_sources import open_source_from_node_params
+
+        cfg = node.cfg
+        self.node, self.params = node, params
+        # the source sees the keys the file gave (as before typed parameters), not every default
+        source_params = {k: getattr(params, k) for k in _SOURCE_FIELDS if k in cfg.params}
+        self.source = open_source_from_node_params(source_params, relative_to=cfg.pipeline_dir)
+        self.truth = self.source.truth() if params.truth and hasattr(self.source, "truth") else None
+        self.truth_key = cfg.output_key("truth") if self.truth is not None else ""
+        self.held: dict[str, tuple[float, float] | None] = {}
+        """Picked objects not yet taken out of the scene, with where the TCP took them (x, y metres)."""
+        self.removed: set[str] = set()
+        self.world: dict = {}
+        """``placements``: the latest SimTruth's floor placements, applied before the next frame (a dict, so taking
+        them is one atomic pop against the subscriber's thread)."""
+        self.frames_sent = 0
+        self.started = self.last_at = time.monotonic()
+        self.busy_s = 0.0
+        """Seconds spent making and publishing frames (not waiting for the schedule)."""
+
+    def subscribe(self) -> None:
+        cfg = self.node.cfg
+        if cfg.has_input("sim_truth") and hasattr(self.source, "show_world"):
+            from msgs.robot import SimTruth
+
+            self.node.subscribe(cfg.input_key("sim_truth"), SimTruth, self.on_truth, latest_only=True)
+        elif cfg.has_input("world") and hasattr(self.source, "remove_object"):
+            from msgs.robot import GripperState
+
+            self.node.subscribe(cfg.input_key("world"), GripperState, self.on_gripper, latest_only=True)
+
+    def on_truth(self, state) -> None:
         from robots.world_truth import floor_placements
 
-        def on_truth(state: SimTruth) -> None:
-            world["placements"] = floor_placements(state)
+        self.world["placements"] = floor_placements(state)
 
-        node.subscribe(cfg.input_key("sim_truth"), SimTruth, on_truth, latest_only=True)
-    elif cfg.has_input("world") and hasattr(source, "remove_object"):
-        from msgs.robot import GripperState
+    def on_gripper(self, state) -> None:
+        if state.held and state.held not in self.removed and state.held not in self.held:
+            # while carried, held_pose is where the object is now; its floor place is where the TCP took it
+            self.held[state.held] = tuple(state.held_pose.position[:2]) if state.held_pose else None
 
-        def on_gripper(state: GripperState) -> None:
-            if state.held and state.held not in removed and state.held not in held:
-                # while carried, held_pose is where the object is now; its floor place is where the TCP took it
-                held[state.held] = tuple(state.held_pose.position[:2]) if state.held_pose else None
+    def apply_world(self) -> None:
+        """Before a frame: the world as the robot left it (placements), and picked objects out of the scene."""
+        placements = self.world.pop("placements", None)
+        if placements is not None and self.source.show_world(placements):
+            self.truth = self.source.truth() if self.truth is not None else None
+            self.node.count("world_changes")
+        for name in list(self.held):
+            near = self.held.pop(name)
+            self.removed.add(name)
+            if self.source.remove_object(name, near):
+                self.truth = self.source.truth() if self.truth is not None else None
+                self.node.log.info("%s picked up: no longer rendered", name)
 
-        node.subscribe(cfg.input_key("world"), GripperState, on_gripper, latest_only=True)
-    node.log.info("source %s, %g Hz, %s frames", source.name, rate_hz, frames or "unlimited")
+    def publish(self, frame) -> None:
+        from perception.camera_sources.messages import frame_to_message, message_port, optical_frame_id
+
+        node = self.node
+        header = node.header(frame_id=optical_frame_id(self.params.camera_id))
+        header = msgspec.structs.replace(header, stamp_ns=frame.stamp_ns)
+        node.publish(node.cfg.output_key(message_port(frame)), frame_to_message(frame, self.params.camera_id, header))
+        self.last_at = time.monotonic()
+        if self.truth is not None:
+            node.publish(self.truth_key, ObjectList(header=node.header(parent=header.id), objects=self.truth))
+        node.count("frames")
+        self.frames_sent += 1
+
+    def run(self) -> None:
+        """Frames at ``rate_hz`` on an absolute schedule until ``frames`` are sent, the source ends or the node
+        stops."""
+        node, frames = self.node, self.params.frames
+        period = 1.0 / self.params.rate_hz
+        self.started = self.last_at = time.monotonic()
+        try:
+            stream = self.source.frames()
+            while not node.stopping.is_set() and (frames <= 0 or self.frames_sent < frames):
+                self.apply_world()
+                made = time.monotonic()
+                frame = next(stream, None)
+                if frame is None:
+                    node.log.info("source ended after %d frames", self.frames_sent)
+                    break
+                self.publish(frame)
+                self.busy_s += time.monotonic() - made
+                delay = self.started + self.frames_sent * period - time.monotonic()
+                if delay > 0:
+                    node.stopping.wait(delay)
+                elif -delay > period:
+                    node.count("late")
+        finally:
+            self.source.close()
+
+    def report(self) -> None:
+        """The closing log line: frames sent and the rate achieved; a warning below 90 % of ``rate_hz``."""
+        node, index, rate_hz = self.node, self.frames_sent, self.params.rate_hz
+        elapsed = self.last_at - self.started  # first frame at start, last at last_at: index - 1 periods
+        rate = f"{(index - 1) / elapsed:.1f} Hz achieved" if index > 1 and elapsed > 0 else "no rate"
+        if self.params.frames > 0 and index >= self.params.frames:
+            node.log.info("published %d frames, done (%s)", index, rate)
+        else:
+            node.log.info("published %d frames (%s)", index, rate)
+        if index > 1 and elapsed > 0 and (index - 1) / elapsed < 0.9 * rate_hz:
+            # said, not hidden: consumers saw fewer frames per second than the pipeline file asks for
+            node.log.warning("asked for %g Hz but achieved %.1f Hz: making and publishing a frame took %.0f ms on "
+                             "average (period %.0f ms); the CPU is shared or the source is slow", rate_hz,
+                             (index - 1) / elapsed, self.busy_s / index * 1e3, 1e3 / rate_hz)
+
+
+def main_loop(node: Node, params: CameraParams) -> None:
+    camera = Camera(node, params)
+    camera.subscribe()
+    node.log.info("source %s, %g Hz, %s frames", camera.source.name, params.rate_hz, params.frames or "unlimited")
     node.ready()
-    period = 1.0 / rate_hz
-    start = last_at = time.monotonic()
-    index = 0
-    busy_s = 0.0  # seconds spent making and publishing frames (not waiting for the schedule)
-    try:
-        stream = source.frames()
-        while not node.stopping.is_set() and (frames <= 0 or index < frames):
-            placements = world.pop("placements", None)
-            if placements is not None and source.show_world(placements):
-                truth = source.truth() if truth is not None else None
-                node.count("world_changes")
-            for name in list(held):
-                near = held.pop(name)
-                removed.add(name)
-                if source.remove_object(name, near):
-                    truth = source.truth() if truth is not None else None
-                    node.log.info("%s picked up: no longer rendered", name)
-            made = time.monotonic()
-            frame = next(stream, None)
-            if frame is None:
-                node.log.info("source ended after %d frames", index)
-                break
-            header = node.header(frame_id=optical_frame_id(camera_id))
-            header = msgspec.structs.replace(header, stamp_ns=frame.stamp_ns)
-            key = cfg.output_key(message_port(frame))
-            node.publish(key, frame_to_message(frame, camera_id, header))
-            last_at = time.monotonic()
-            if truth is not None:
-                node.publish(truth_key, ObjectList(header=node.header(parent=header.id), objects=truth))
-            node.count("frames")
-            index += 1
-            busy_s += time.monotonic() - made
-            delay = start + index * period - time.monotonic()
-            if delay > 0:
-                node.stopping.wait(delay)
-            elif -delay > period:
-                node.count("late")
-    finally:
-        source.close()
-    elapsed = last_at - start  # first frame at start, last at last_at: index - 1 periods
-    rate = f"{(index - 1) / elapsed:.1f} Hz achieved" if index > 1 and elapsed > 0 else "no rate"
-    if frames > 0 and index >= frames:
-        node.log.info("published %d frames, done (%s)", index, rate)
-    else:
-        node.log.info("published %d frames (%s)", index, rate)
-    if index > 1 and elapsed > 0 and (index - 1) / elapsed < 0.9 * rate_hz:
-        # said, not hidden: consumers saw fewer frames per second than the pipeline file asks for
-        node.log.warning("asked for %g Hz but achieved %.1f Hz: making and publishing a frame took %.0f ms on average "
-                         "(period %.0f ms); the CPU is shared or the source is slow", rate_hz,
-                         (index - 1) / elapsed, busy_s / index * 1e3, period * 1e3)
+    camera.run()
+    camera.report()
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -104,70 +104,84 @@ def scene_objects(scene_path: str, relative_to=None) -> dict:
             for o in scene.objects}
 
 
-def main_loop(node: Node, params: RobotParams) -> None:
-    from robots.robot_source import open_robot_source
-    from robots.trajectory_hold import TrajectoryHold
-    from robots.world_truth import has_truth, sim_truth
+class Robot:
+    """The node's state around one robot source: the source, the lock that keeps a stop between two ticks, the
+    running trajectory's real-time factor and its hold. One method per input port and one per tick."""
 
-    cfg = node.cfg
-    source = open_robot_source(params.source, scene_objects(params.scene, cfg.pipeline_dir), physics=params.physics)
-    joint_key, gripper_key = cfg.output_key("joint_states"), cfg.output_key("gripper_state")
-    result_key = cfg.output_key("result")
-    truth_key = cfg.output_key("sim_truth") if cfg.outputs.get("sim_truth") and has_truth(source) else ""
-    lock = threading.Lock()
-    running = {"busy": False}
-    clock = RealTimeFactor()
-    hold = TrajectoryHold(params.hold_at) if params.hold_at else None
-    told = {"holding": False}  # the hold was logged for the running trajectory
+    def __init__(self, node: Node, params: RobotParams) -> None:
+        from robots.robot_source import open_robot_source
+        from robots.trajectory_hold import TrajectoryHold
+        from robots.world_truth import has_truth
 
-    def publish_states() -> None:
-        now = time.time_ns()
-        node.publish(joint_key, node.stamp(source.joint_state(now)))
-        node.publish(gripper_key, node.stamp(source.gripper_state(now)))
-        if truth_key:
-            node.publish(truth_key, node.stamp(sim_truth(source)))
+        cfg = node.cfg
+        self.node, self.params = node, params
+        self.source = open_robot_source(params.source, scene_objects(params.scene, cfg.pipeline_dir),
+                                        physics=params.physics)
+        self.joint_key, self.gripper_key = cfg.output_key("joint_states"), cfg.output_key("gripper_state")
+        self.result_key = cfg.output_key("result")
+        self.truth_key = (cfg.output_key("sim_truth") if cfg.outputs.get("sim_truth") and has_truth(self.source)
+                          else "")
+        self.lock = threading.Lock()
+        self.busy = False
+        """A trajectory is running (it counts one ``pending``)."""
+        self.clock = RealTimeFactor()
+        self.hold = TrajectoryHold(params.hold_at) if params.hold_at else None
+        self.told_holding = False
+        """The hold was logged for the running trajectory."""
 
-    def finished(result: ExecutionResult | None) -> None:
+    def publish_states(self) -> None:
+        from robots.world_truth import sim_truth
+
+        node, now = self.node, time.time_ns()
+        node.publish(self.joint_key, node.stamp(self.source.joint_state(now)))
+        node.publish(self.gripper_key, node.stamp(self.source.gripper_state(now)))
+        if self.truth_key:
+            node.publish(self.truth_key, node.stamp(sim_truth(self.source)))
+
+    def finished(self, result: ExecutionResult | None) -> None:
         """Publish a trajectory's end (called with the lock held)."""
         if result is None:
             return
-        node.publish(result_key, node.stamp(result))
-        if hold is not None:
-            hold.end()
+        node = self.node
+        node.publish(self.result_key, node.stamp(result))
+        if self.hold is not None:
+            self.hold.end()
         node.count("succeeded" if result.success else f"ended_{result.reason}")
         node.log.info("trajectory %s: %s %s", result.trajectory_id, result.reason, result.detail)
-        if running["busy"]:
-            node.log.info("trajectory %s: %s", result.trajectory_id, clock.text())
-        if running["busy"] and not source.busy:
-            running["busy"] = False
+        if self.busy:
+            node.log.info("trajectory %s: %s", result.trajectory_id, self.clock.text())
+        if self.busy and not self.source.busy:
+            self.busy = False
             node.count("pending", -1)
 
-    def on_trajectory(trajectory: JointTrajectory) -> None:
-        with lock:
-            refusal = source.execute(trajectory, time.time_ns())
+    def on_trajectory(self, trajectory: JointTrajectory) -> None:
+        node = self.node
+        with self.lock:
+            refusal = self.source.execute(trajectory, time.time_ns())
             node.count("trajectories")
             if refusal is not None:
                 node.count("refused")
                 node.log.warning("refused trajectory %s: %s: %s", trajectory.id, refusal.reason, refusal.detail)
-                node.publish(result_key, node.stamp(refusal))
+                node.publish(self.result_key, node.stamp(refusal))
                 return
-            running["busy"] = True
-            if hold is not None:
-                hold.begin(trajectory)
-                told["holding"] = False
-            clock.start()
+            self.busy = True
+            if self.hold is not None:
+                self.hold.begin(trajectory)
+                self.told_holding = False
+            self.clock.start()
             node.count("pending")
             node.log.info("executing trajectory %s (%d points, %.2f s) for %s", trajectory.id,
                           len(trajectory.points), trajectory.points[-1].t, trajectory.object or "-")
 
-    def on_stop(command: StopCommand) -> None:
-        with lock:
-            node.count("stops")
-            finished(source.stop(command.by, command.why, time.time_ns()))
-            publish_states()  # the halt shows at once, not a tick later
+    def on_stop(self, command: StopCommand) -> None:
+        with self.lock:
+            self.node.count("stops")
+            self.finished(self.source.stop(command.by, command.why, time.time_ns()))
+            self.publish_states()  # the halt shows at once, not a tick later
 
-    def on_release(release: HoldRelease) -> None:
-        with lock:
+    def on_release(self, release: HoldRelease) -> None:
+        node, hold = self.node, self.hold
+        with self.lock:
             if hold is None or not hold.release():
                 node.count("releases_ignored")
                 node.log.warning("hold release by %s: %s", release.by or "-",
@@ -176,50 +190,67 @@ def main_loop(node: Node, params: RobotParams) -> None:
             node.count("releases")
             node.log.info("trajectory %s released by %s", hold.trajectory_id, release.by or "-")
 
-    def on_gripper(command: GripperCommand) -> None:
-        with lock:
-            why = source.gripper(command)
+    def on_gripper(self, command: GripperCommand) -> None:
+        with self.lock:
+            why = self.source.gripper(command)
         if why:
-            node.count("gripper_refused")
-            node.log.warning("gripper command refused: %s", why)
+            self.node.count("gripper_refused")
+            self.node.log.warning("gripper command refused: %s", why)
 
-    node.subscribe(cfg.input_key("trajectory"), JointTrajectory, on_trajectory)
-    node.subscribe(cfg.input_key("stop"), StopCommand, on_stop)
-    node.subscribe(cfg.input_key("gripper"), GripperCommand, on_gripper)
-    if cfg.has_input("release"):
-        node.subscribe(cfg.input_key("release"), HoldRelease, on_release)
-    elif hold is not None:
-        node.log.warning("hold_at %s without a release port: held trajectories end only by a stop", params.hold_at)
-    node.log.info("source %s at %g Hz%s", params.source, params.rate_hz,
-                  f", holding each trajectory at the start of {params.hold_at}" if hold is not None else "")
-    node.ready()
-    period = 1.0 / params.rate_hz
-    start = last = time.monotonic()
-    tick = 0
-    while not node.stopping.is_set():
-        now = time.monotonic()
-        with lock:
-            dt = min(now - last, MAX_STEP_S)
-            if hold is not None and source.busy:
-                dt = hold.advance(dt)  # 0 while held: the source's clock stands still
-                if hold.holding and not told["holding"]:
-                    told["holding"] = True
+    def subscribe(self) -> None:
+        node, cfg, params = self.node, self.node.cfg, self.params
+        node.subscribe(cfg.input_key("trajectory"), JointTrajectory, self.on_trajectory)
+        node.subscribe(cfg.input_key("stop"), StopCommand, self.on_stop)
+        node.subscribe(cfg.input_key("gripper"), GripperCommand, self.on_gripper)
+        if cfg.has_input("release"):
+            node.subscribe(cfg.input_key("release"), HoldRelease, self.on_release)
+        elif self.hold is not None:
+            node.log.warning("hold_at %s without a release port: held trajectories end only by a stop",
+                             params.hold_at)
+        node.log.info("source %s at %g Hz%s", params.source, params.rate_hz,
+                      f", holding each trajectory at the start of {params.hold_at}" if self.hold is not None else "")
+
+    def step(self, dt_s: float) -> None:
+        """One tick: advance the source ``dt_s`` seconds (none while held), publish its end and its states."""
+        node, hold = self.node, self.hold
+        with self.lock:
+            if hold is not None and self.source.busy:
+                dt_s = hold.advance(dt_s)  # 0 while held: the source's clock stands still
+                if hold.holding and not self.told_holding:
+                    self.told_holding = True
                     node.count("holds")
                     node.log.info("trajectory %s held at the start of %s (%.2f s into it) until released or stopped",
                                   hold.trajectory_id, hold.segment, hold.at_s)
             stepped = time.perf_counter()
-            ended = source.step(dt, time.time_ns())
-            clock.add(dt, time.perf_counter() - stepped)
-            finished(ended)
-            publish_states()
-        last = now
-        tick += 1
-        delay = start + tick * period - time.monotonic()
-        if delay > 0:
-            node.stopping.wait(delay)
-        elif -delay > period:
-            node.count("late")
-            start, tick = time.monotonic(), 0  # behind: start a new schedule rather than burst
+            ended = self.source.step(dt_s, time.time_ns())
+            self.clock.add(dt_s, time.perf_counter() - stepped)
+            self.finished(ended)
+            self.publish_states()
+
+    def run(self) -> None:
+        """Tick at ``rate_hz`` on an absolute schedule until the node stops."""
+        node = self.node
+        period = 1.0 / self.params.rate_hz
+        start = last = time.monotonic()
+        tick = 0
+        while not node.stopping.is_set():
+            now = time.monotonic()
+            self.step(min(now - last, MAX_STEP_S))
+            last = now
+            tick += 1
+            delay = start + tick * period - time.monotonic()
+            if delay > 0:
+                node.stopping.wait(delay)
+            elif -delay > period:
+                node.count("late")
+                start, tick = time.monotonic(), 0  # behind: start a new schedule rather than burst
+
+
+def main_loop(node: Node, params: RobotParams) -> None:
+    robot = Robot(node, params)
+    robot.subscribe()
+    node.ready()
+    robot.run()
 
 
 def main(argv: list[str] | None = None) -> int:
