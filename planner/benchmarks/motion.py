@@ -1,5 +1,6 @@
 """``glovebox bench motion``: transit planning from home to the approach pose over random reachable placements,
-ours (OMPL RRT-Connect + shortcutting) against a peer OMPL planner on the same placements in the same run.
+ours (OMPL RRT-Connect + shortcutting) against a peer OMPL planner on the same placements in the same run; and
+whole picks (``run_picks``) on random placements of every catalog object.
 
 - Placements: a catalog object at a uniform position and yaw on the glovebox floor (as ``glovebox bench planner``),
   among 0–4 obstacles (cylinders and boxes 4–12 cm across, 10–60 cm tall, at uniform positions clear of the
@@ -9,6 +10,11 @@ ours (OMPL RRT-Connect + shortcutting) against a peer OMPL planner on the same p
   straight-line try included), path length (Σ |Δq|, rad) and rest-to-rest duration (s, the motion limits) of the
   successful ones against the straight joint-space line's; ``direct`` is the fraction where the straight line was
   free (no search).
+- Picks: for every catalog object the same number of uniform (x, y, yaw) placements on the floor, no obstacles;
+  each through ``planner.motion.pick_run.run_local_pick`` (what ``glovebox pick --local`` runs: grasp plan,
+  motion from home, execution on the kinematic simulated arm). Per object: placements, plans, executed (the
+  trajectory ran to its end, held or not), failures by reason, and each Cartesian segment's largest TCP distance
+  from its straight line (mm, planner.motion.trajectory_check.line_deviations_m) over the planned trajectories.
 """
 
 from __future__ import annotations
@@ -23,9 +29,12 @@ from msgs.objects import Obstacle
 from planner.benchmarks.planning import random_placements
 from planner.grasp_planner import plan_grasp
 from planner.motion.collision import MotionScene
-from planner.motion.pick_motion import pick_scene
+from planner.motion.pick_motion import PickMotionPlanner, pick_scene
+from planner.motion.pick_run import run_local_pick
 from planner.motion.time_parameterisation import line_duration_s, load_limits
+from planner.motion.trajectory_check import CARTESIAN_SEGMENTS, line_deviations_m
 from planner.motion.transit import TransitOptions, path_length_rad, plan_transit
+from robots.catalog import default_catalog
 from robots.glovebox import GloveboxConfig
 from robots.ik_checker import InProcessIKChecker
 from robots.robot_state import load_home
@@ -65,8 +74,11 @@ class MotionBenchReport(msgspec.Struct, kw_only=True):
     placements_planned: int
     failures: dict[str, list[str]] = {}
     elapsed_s: float = 0.0
+    picks: PickBenchReport | None = None
 
     def table(self) -> str:
+        if not self.planners:
+            return self.picks.table() if self.picks is not None else ""
         lines = [f"transit from home, {self.placements_planned} placements with a plan ({self.placements_drawn} drawn)",
                  "| planner | n | success | median ms | p95 ms | searched: n, median ms | path rad (straight) "
                  "| duration s (straight) | direct |",
@@ -79,7 +91,114 @@ class MotionBenchReport(msgspec.Struct, kw_only=True):
         for name, why in self.failures.items():
             for w in why[:5]:
                 lines.append(f"{name} failed: {w}")
+        if self.picks is not None:
+            lines += ["", self.picks.table()]
         return "\n".join(lines)
+
+
+class PickBenchOptions(msgspec.Struct, frozen=True, kw_only=True):
+    """``n`` placements in all, the same number for every catalog object (rounded up), ``seed``."""
+
+    n: int = 300
+    seed: int = 0
+
+
+class ObjectPicks(msgspec.Struct, kw_only=True):
+    """One object's picks: ``placements``, ``plans`` (the grasp planner found one), ``executed`` (a motion was
+    planned and the kinematic arm ran it to its end), ``failures`` (reason → count; ``no_plan`` is a placement
+    without a grasp plan), ``deviation_mm``: per Cartesian segment the largest TCP distance from its line over the
+    planned trajectories, ``examples``: a few failures' details."""
+
+    name: str
+    placements: int = 0
+    plans: int = 0
+    executed: int = 0
+    failures: dict[str, int] = {}
+    deviation_mm: dict[str, float] = {}
+    examples: list[str] = []
+
+
+class PickBenchReport(msgspec.Struct, kw_only=True):
+    """Picks by object and ``total``; ``executed_of_plans``: executed / plans over all objects."""
+
+    seed: int
+    objects: list[ObjectPicks]
+    total: ObjectPicks
+    executed_of_plans: float
+    elapsed_s: float = 0.0
+
+    def table(self) -> str:
+        segs = " | ".join(f"{s} mm" for s in CARTESIAN_SEGMENTS)
+        lines = [f"whole picks from home, random (x, y, yaw), seed {self.seed}: {self.total.executed} executed of "
+                 f"{self.total.plans} with a plan ({self.executed_of_plans * 100:.1f} %), "
+                 f"{self.total.placements} placements",
+                 f"| object | placements | plans | executed | failures | {segs} |",
+                 "|---|---|---|---|---|" + "---|" * len(CARTESIAN_SEGMENTS)]
+        for o in [*self.objects, self.total]:
+            failures = ", ".join(f"{k} {v}" for k, v in sorted(o.failures.items())) or "-"
+            devs = " | ".join(f"{o.deviation_mm[s]:.3f}" if s in o.deviation_mm else "-" for s in CARTESIAN_SEGMENTS)
+            lines.append(f"| {o.name} | {o.placements} | {o.plans} | {o.executed} | {failures} | {devs} |")
+        for o in self.objects:
+            lines += [f"{o.name}: {e}" for e in o.examples[:3]]
+        return "\n".join(lines)
+
+
+def pick_placements(n: int, seed: int, names: list[str] | None = None, glovebox: GloveboxConfig | None = None
+                    ) -> list:
+    """``ceil(n / objects)`` seeded random placements (uniform x, y on the floor, uniform yaw) of each catalog
+    object (or of ``names``), object by object."""
+    names = names or default_catalog().names
+    per = max(1, math.ceil(n / len(names)))
+    out = []
+    for i, name in enumerate(names):
+        out += random_placements(per, seed=seed * 1000 + i, glovebox=glovebox, names=[name])
+    return out
+
+
+def _add_pick(stats: ObjectPicks, pick, max_examples: int = 5) -> None:
+    stats.placements += 1
+    stats.plans += int(pick.plan.success)
+    executed = pick.result is not None and pick.result.success
+    stats.executed += int(executed)
+    if pick.plan.success and not executed:
+        stats.failures[pick.reason] = stats.failures.get(pick.reason, 0) + 1
+        if len(stats.examples) < max_examples:
+            o = pick.plan.detected
+            where = f"({o.position[0]:.4f}, {o.position[1]:.4f}, yaw {o.yaw_deg:.2f}°)" if o is not None else ""
+            stats.examples.append(f"{where} {pick.reason}: {pick.detail}")
+    elif not pick.plan.success:
+        stats.failures["no_plan"] = stats.failures.get("no_plan", 0) + 1
+    if pick.trajectory is not None:
+        for name, d in line_deviations_m(pick.trajectory).items():
+            stats.deviation_mm[name] = max(stats.deviation_mm.get(name, 0.0), d * 1e3)
+
+
+def run_picks(options: PickBenchOptions = PickBenchOptions(), progress: bool = True,
+              names: list[str] | None = None) -> PickBenchReport:
+    """Whole picks on random placements of every catalog object (module docstring), in one process: one IK checker
+    and one motion planner for all (what ``run_local_pick`` would build per call)."""
+    t0 = time.perf_counter()
+    checker = InProcessIKChecker()
+    planner = PickMotionPlanner(world=checker.world, solver=checker.solver)
+    requests = pick_placements(options.n, options.seed, names, checker.glovebox)
+    by_object: dict[str, ObjectPicks] = {}
+    total = ObjectPicks(name="all")
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=len(requests), desc="bench motion picks", unit="pick")
+    for request in requests:
+        pick = run_local_pick(request, checker=checker, planner=planner)
+        name = request.object.label
+        _add_pick(by_object.setdefault(name, ObjectPicks(name=name)), pick)
+        _add_pick(total, pick, max_examples=0)
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    return PickBenchReport(seed=options.seed, objects=list(by_object.values()), total=total,
+                           executed_of_plans=total.executed / max(total.plans, 1),
+                           elapsed_s=time.perf_counter() - t0)
 
 
 def random_obstacles(rng: np.random.Generator, k: int, avoid_xy: tuple[float, float], glovebox: GloveboxConfig

@@ -63,6 +63,24 @@ def _distance_to_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndar
     return np.linalg.norm(p - (a + s[:, None] * ab), axis=1)
 
 
+CARTESIAN_SEGMENTS = ("approach", "lift", "retreat")
+"""The segments whose TCP must keep to a straight line."""
+
+
+def line_deviations_m(trajectory: JointTrajectory) -> dict[str, float]:
+    """For each Cartesian segment the trajectory has (``CARTESIAN_SEGMENTS``), the TCP's largest distance (m) at
+    its samples from the straight segment between the segment's first and last TCP positions (pinocchio's FK)."""
+    q = positions(trajectory)
+    out: dict[str, float] = {}
+    for name in CARTESIAN_SEGMENTS:
+        seg = segment(trajectory, name)
+        if seg is None or seg.end <= seg.start:
+            continue
+        p = np.array([fk_frame(qk).translation for qk in q[seg.start:seg.end + 1]])
+        out[name] = float(_distance_to_segment(p, p[0], p[-1]).max())
+    return out
+
+
 def check_trajectory(trajectory: JointTrajectory, q_start, scene: MotionScene | None = None,
                      q_approach=None, q_eef=None, limits: MotionLimits | None = None) -> TrajectoryCheck:
     """Re-check ``trajectory`` (module docstring). ``scene``: the pick's collision model (None skips collision);
@@ -107,12 +125,7 @@ def check_trajectory(trajectory: JointTrajectory, q_start, scene: MotionScene | 
             problems.append(TrajectoryProblem(
                 "acceleration", f"{ARM_JOINTS[j]} accelerates {acceleration[k, j]:.3f} rad/s² at point {k + 1}, "
                                 f"beyond its limit {a_limit[j]:.3f} rad/s²"))
-    for name in ("approach", "lift", "retreat"):
-        seg = segment(trajectory, name)
-        if seg is None or seg.end <= seg.start:
-            continue
-        p = np.array([fk_frame(qk).translation for qk in q[seg.start:seg.end + 1]])
-        deviation = float(_distance_to_segment(p, p[0], p[-1]).max())
+    for name, deviation in line_deviations_m(trajectory).items():
         if name == "approach":
             out.max_approach_deviation_m = deviation
         if deviation > LINE_TOLERANCE_M:
