@@ -1,12 +1,17 @@
 """Cartesian segments of a pick: the TCP on a straight line at a constant orientation (approach → grasp along
 the TCP's +x, lift straight up, retreat back along the approach line), as joint configurations.
 
-The line p(s) = (1 − s) p_from + s p_to, R constant, is sampled every ``LINE_STEP_M`` (the IK validator's line
-step); each sample is solved by Levenberg–Marquardt from the previous sample's joints alone (robots.ik_solver
-``track``: no restarts, so the arm stays on one branch), re-checked by pinocchio's FK (1e-4 m, 1e-3 rad), and
-refused when a joint jumps more than ``MAX_JOINT_STEP_RAD`` between samples (a branch change or a singularity).
-Collision is checked by the pick's motion scene for the segment (planner.motion.collision), densely between the
-samples too.
+The line p(s) = p_from + s d, R constant, s ∈ [0, 1], is sampled every ``LINE_STEP_M``; each sample is solved by
+Levenberg–Marquardt from the previous sample's joints alone (robots.ik_solver ``track``: no restarts, so the arm
+stays on one branch) and re-checked by pinocchio's FK (1e-4 m, 1e-3 rad). Between two samples the arm moves on
+the joint chord; where that chord takes the TCP more than ``CHORD_TOLERANCE_M`` off the line, or a joint moves
+faster than ``MAX_JOINT_RATE_RAD_M`` per metre of line, the step is halved (down to ``MIN_STEP_M``), so the
+samples are dense where the joints move fast (a joint limit reached, a wrist near a singularity). A jump that
+halving does not shrink is a branch change: the line cannot be followed. Collision is checked by the pick's
+motion scene for the segment (planner.motion.collision), densely between the samples too.
+
+``project_onto_line`` puts timed samples (planner.motion.time_parameterisation) back on the line by the same IK,
+so the time parameterisation's spline cannot carry the TCP off it.
 """
 
 from __future__ import annotations
@@ -14,60 +19,164 @@ from __future__ import annotations
 import msgspec
 import numpy as np
 
+from msgs.errors import GloveboxError
 from planner.motion.collision import MotionScene
 from robots.ik_solver import POSITION_TOLERANCE_M, ROTATION_TOLERANCE_RAD, IKSolver
-from robots.robot_model import fk_frame
+from robots.robot_model import ARM_JOINTS, fk_frame, joint_limits
 
 LINE_STEP_M = 0.01
+MIN_STEP_M = 0.00125
 LINE_ITERATIONS = 100
 MAX_JOINT_STEP_RAD = 0.2
+MAX_JOINT_RATE_RAD_M = MAX_JOINT_STEP_RAD / LINE_STEP_M
+"""Largest joint motion per metre of TCP line (rad/m): 0.2 rad per 1 cm step, the IK validator's lift rule."""
+CHORD_TOLERANCE_M = 2e-4
+"""How far the TCP may leave the line on the joint chord between two samples (m), a tenth of the re-check's
+2 mm: the trajectory's samples lie between them."""
+_CHORD_FRACTIONS = (0.25, 0.5, 0.75)
+LIMIT_EPS_RAD = 1e-6
+PROJECTION_MAX_RAD = 0.01
+"""The most a timed sample's joints may move to get back on the line (rad): more, and the timed path is not near
+the line's joint path (it cut a corner)."""
+
+
+class CartesianLineError(GloveboxError):
+    """A timed sample of a Cartesian segment cannot be put back on its line (the IK does not solve there)."""
 
 
 class CartesianSegment(msgspec.Struct, kw_only=True):
     """``ok`` with ``q`` ((n, 7) radians, from the start configuration to the end of the line), or ``reason``
     (``no_path``) and ``detail`` (where and why the line cannot be followed), with ``q`` the part that could (the
-    start configuration at least)."""
+    start configuration at least). The line: ``origin_m`` (3,), ``displacement_m`` (3,), ``rotation`` (3×3, the
+    TCP's constant orientation)."""
 
     name: str
     ok: bool
     q: list[list[float]] = []
     reason: str = "ok"
     detail: str = ""
+    origin_m: list[float] = []
+    displacement_m: list[float] = []
+    rotation: list[list[float]] = []
 
 
-def follow_line(solver: IKSolver, scene: MotionScene, name: str, q_from, displacement_m,
-                step_m: float = LINE_STEP_M) -> CartesianSegment:
+def chord_deviation_m(q_a: np.ndarray, q_b: np.ndarray, origin: np.ndarray, direction: np.ndarray) -> float:
+    """The TCP's largest distance (m) from the infinite line origin + t · direction (unit) at interior points of
+    the joint chord q_a → q_b."""
+    worst = 0.0
+    for w in _CHORD_FRACTIONS:
+        r = fk_frame((1 - w) * q_a + w * q_b).translation - origin
+        worst = max(worst, float(np.linalg.norm(r - (r @ direction) * direction)))
+    return worst
+
+
+def arrived_at_limit(q_a: np.ndarray, q_b: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> int:
+    """1 + the first joint that is off its limit at ``q_a`` and on it (within ``LIMIT_EPS_RAD``) at ``q_b``, or 0.
+    The IK holds such a joint at its limit and swings the others to keep the TCP on the line: the joint path turns
+    a corner there, which no smooth timed path through the samples follows."""
+    margin_a = np.minimum(q_a - lower, upper - q_a)
+    margin_b = np.minimum(q_b - lower, upper - q_b)
+    hit = np.flatnonzero((margin_a > LIMIT_EPS_RAD) & (margin_b <= LIMIT_EPS_RAD))
+    return int(hit[0]) + 1 if len(hit) else 0
+
+
+def _step_problem(solver: IKSolver, q: np.ndarray, q_next: np.ndarray | None, p: np.ndarray, rotation: np.ndarray,
+                  step_m: float, exact: bool, origin: np.ndarray, direction: np.ndarray) -> str:
+    """Why the step q → q_next (the TCP ``step_m`` along the line to ``p``) is not a piece of the line's joint path,
+    or "" (module docstring; ``exact`` False: the solve and a jump of ``MAX_JOINT_STEP_RAD`` only)."""
+    if q_next is None:
+        return "no continuous joint path (the pose does not solve from the previous one)"
+    dp, dr = solver.referee_errors(q_next, p, rotation)
+    if dp > POSITION_TOLERANCE_M or dr > ROTATION_TOLERANCE_RAD:
+        return f"no continuous joint path ({dp * 1e3:.2f} mm, {dr:.4f} rad off)"
+    jump = float(np.abs(q_next - q).max())
+    if jump > (MAX_JOINT_RATE_RAD_M * step_m * (1 + 1e-9) if exact else MAX_JOINT_STEP_RAD):
+        return f"a joint would jump {jump:.2f} rad in {step_m * 1e3:.1f} mm (branch change or singularity)"
+    if not exact:
+        return ""
+    lower, upper = joint_limits()
+    j = arrived_at_limit(q, q_next, lower, upper)
+    if j:
+        return f"{ARM_JOINTS[j - 1]} reaches its limit (the others would swing round it: a corner in the joint path)"
+    off = chord_deviation_m(q, q_next, origin, direction) if direction.any() else 0.0
+    if off > CHORD_TOLERANCE_M:
+        return f"the joint path between samples leaves the line by {off * 1e3:.2f} mm"
+    return ""
+
+
+def follow_line(solver: IKSolver, scene: MotionScene | None, name: str, q_from, displacement_m,
+                step_m: float = LINE_STEP_M, exact: bool = True) -> CartesianSegment:
     """Move the TCP from where ``q_from`` puts it by ``displacement_m`` (3,, base frame, metres) in a straight line
-    at constant orientation; ``name`` is the segment (its collision role)."""
+    at constant orientation; ``name`` is the segment (its collision role; ``scene`` None: kinematics only).
+    ``exact`` False: samples every ``step_m`` with the jump rule only (no chord, limit or halving rules), for a
+    path the arm will take along its joint chords anyway (the transit's way up)."""
     q = np.asarray(q_from, dtype=float)
     start = fk_frame(q)
     p0, rotation = start.translation.copy(), np.ascontiguousarray(start.rotation)
     d = np.asarray(displacement_m, dtype=float)
-    n = max(1, int(np.ceil(np.linalg.norm(d) / step_m)))
+    length = float(np.linalg.norm(d))
+    direction = d / length if length > 0 else np.zeros(3)
+    nominal = 1.0 / max(1, int(np.ceil(length / step_m)))
+    smallest = min(nominal, MIN_STEP_M / length) if length > 0 else nominal
+    line = {"origin_m": p0.tolist(), "displacement_m": d.tolist(), "rotation": rotation.tolist()}
     out = [q]
-    for k in range(1, n + 1):
-        s = k / n
-        p = p0 + s * d
+
+    def refuse(s: float, why: str) -> CartesianSegment:
+        where = f"{name} at {s * 100:.0f} % of {length * 100:.0f} cm"
+        return CartesianSegment(name=name, ok=False, reason="no_path", q=np.array(out).tolist(),
+                                detail=f"{where}: {why}", **line)
+
+    s, h = 0.0, nominal
+    while s < 1.0 - 1e-12:
+        s_next = min(1.0, s + h)
+        p = p0 + s_next * d
         q_next = solver.track(p, rotation, q, LINE_ITERATIONS)
-        where = f"{name} at {s * 100:.0f} % of {np.linalg.norm(d) * 100:.0f} cm"
-        if q_next is None:
-            return CartesianSegment(name=name, ok=False, reason="no_path", q=np.array(out).tolist(),
-                                    detail=f"{where}: no continuous joint path (the pose does not solve from the "
-                                           "previous one)")
-        dp, dr = solver.referee_errors(q_next, p, rotation)
-        if dp > POSITION_TOLERANCE_M or dr > ROTATION_TOLERANCE_RAD:
-            return CartesianSegment(name=name, ok=False, reason="no_path", q=np.array(out).tolist(),
-                                    detail=f"{where}: no continuous joint path ({dp * 1e3:.2f} mm, {dr:.4f} rad off)")
-        jump = float(np.abs(q_next - q).max())
-        if jump > MAX_JOINT_STEP_RAD:
-            return CartesianSegment(name=name, ok=False, reason="no_path", q=np.array(out).tolist(),
-                                    detail=f"{where}: a joint would jump {jump:.2f} rad (branch change or singularity)")
-        blocked = scene.line_blocked(q, q_next, name)
-        if blocked is None and not scene.is_free(q_next, name):
-            blocked = (1.0, q_next)
-        if blocked is not None:
-            return CartesianSegment(name=name, ok=False, reason="no_path", q=np.array(out).tolist(),
-                                    detail=f"{where}: {scene.first_collision(blocked[1], name)}")
+        why = _step_problem(solver, q, q_next, p, rotation, (s_next - s) * length, exact, p0, direction)
+        if why:
+            if exact and h > smallest * (1 + 1e-9):
+                h = max(h / 2, smallest)  # denser samples where the joints move fast
+                continue
+            return refuse(s_next, why)
+        if scene is not None:
+            blocked = scene.line_blocked(q, q_next, name)
+            if blocked is None and not scene.is_free(q_next, name):
+                blocked = (1.0, q_next)
+            if blocked is not None:
+                return refuse(s_next, scene.first_collision(blocked[1], name))
         out.append(q_next)
-        q = q_next
-    return CartesianSegment(name=name, ok=True, q=np.array(out).tolist())
+        q, s = q_next, s_next
+        h = min(nominal, h * 2)
+    return CartesianSegment(name=name, ok=True, q=np.array(out).tolist(), **line)
+
+
+def project_onto_line(solver: IKSolver, segment: CartesianSegment, samples: np.ndarray) -> np.ndarray:
+    """``samples`` ((n, 7) radians, timed joint samples of ``segment``'s path) with each one moved onto the line:
+    its TCP's position along the line, σ = clip((p − p₀) · d / |d|², 0, 1) (kept non-decreasing), solved by IK at
+    p₀ + σ d and the line's orientation from the sample itself (clipped to the joint limits), so the nearest
+    solution. First and last sample unchanged (they are the segment's ends). Raises CartesianLineError when a
+    sample does not solve."""
+    samples = np.asarray(samples, dtype=float)
+    d = np.asarray(segment.displacement_m, dtype=float)
+    if len(samples) <= 2 or not d.any():
+        return samples.copy()
+    p0 = np.asarray(segment.origin_m, dtype=float)
+    rotation = np.ascontiguousarray(segment.rotation, dtype=float)
+    lower, upper = joint_limits()
+    out = samples.copy()
+    sigma_floor = 0.0
+    for k in range(1, len(samples) - 1):
+        seed = np.clip(samples[k], lower, upper)
+        sigma = float(np.clip((fk_frame(seed).translation - p0) @ d / (d @ d), sigma_floor, 1.0))
+        sigma_floor = sigma
+        p = p0 + sigma * d
+        q = solver.track(p, rotation, seed, LINE_ITERATIONS)
+        dp, dr = solver.referee_errors(q, p, rotation) if q is not None else (np.inf, np.inf)
+        if dp > POSITION_TOLERANCE_M or dr > ROTATION_TOLERANCE_RAD:
+            raise CartesianLineError(f"{segment.name}: the timed sample {k} at {sigma * 100:.0f} % of the line does "
+                                     "not solve on the line")
+        moved = float(np.abs(q - seed).max())
+        if moved > PROJECTION_MAX_RAD:
+            raise CartesianLineError(f"{segment.name}: the timed sample {k} at {sigma * 100:.0f} % of the line is "
+                                     f"{moved:.3f} rad from the line's joint path")
+        out[k] = q
+    return out

@@ -25,7 +25,7 @@ from msgs.grasp import GraspPlan
 from msgs.header import Header
 from msgs.objects import Obstacle
 from msgs.robot import JointTrajectory
-from planner.motion.cartesian import follow_line
+from planner.motion.cartesian import CartesianLineError, follow_line, project_onto_line
 from planner.motion.collision import MotionScene
 from planner.motion.time_parameterisation import (
     MotionLimits,
@@ -163,14 +163,21 @@ class PickMotionPlanner:
         t = time.perf_counter()
         limits = self.limits
         path = np.array(transit.path)
+        approach = msgspec.structs.replace(approach, q=q_line.tolist())
+
+        def on_line(seg):  # the timed samples of a Cartesian segment stay on its line, not on the spline
+            return lambda samples: project_onto_line(self.solver, seg, samples)
+
         try:
             parts = [("transit", sample_line(a, b, limits)) for a, b in zip(path[:-1], path[1:], strict=True)]
-            parts += [("approach", sample_curve(q_line, limits)),
+            parts += [("approach", sample_curve(q_line, limits, project=on_line(approach))),
                       ("close", sample_hold(q_eef, limits.gripper_close_s, limits)),
-                      ("lift", sample_curve(lift.q, limits)),
-                      ("retreat", sample_curve(retreat.q, limits))]
+                      ("lift", sample_curve(lift.q, limits, project=on_line(lift))),
+                      ("retreat", sample_curve(retreat.q, limits, project=on_line(retreat)))]
         except TrajectoryLimitsError as exc:
             return fail("trajectory_limits", str(exc), transit=transit)
+        except CartesianLineError as exc:
+            return fail("no_path", str(exc), transit=transit)
         header = Header(sender=SENDER, seq=plan.header.seq, stamp_ns=plan.header.stamp_ns, parent=plan.header.id)
         trajectory = build_trajectory(header, f"pick:{plan.header.id}", parts, limits.sample_period_s,
                                       gripper_mode=plan.mode, object_name=plan.object, plan_id=plan.header.id)

@@ -3,22 +3,22 @@ velocity limits and the stated acceleration limits (``motion_limits.toml``: valu
 
 - A straight joint-space segment q(s) = q_a + s Δq, s ∈ [0, 1], rest to rest: the time-optimal profile under
   per-joint box limits |ṡ Δq_j| ≤ v_j, |s̈ Δq_j| ≤ a_j is the trapezoid (or triangle) in s with ṡ ≤ min_j v_j/|Δq_j|
-  and s̈ ≤ min_j a_j/|Δq_j|, in closed form. The arm stays exactly on the checked line. Transit paths are chains
-  of such segments, rest to rest at each vertex (shortcutting leaves few).
-- A curved joint path (the IK samples of a Cartesian line): a cubic spline through the samples, parameterised by
-  toppra (Pham & Pham 2018, time-optimal path parameterisation by reachability analysis) under the same joint
-  velocity and acceleration limits, rest to rest; then slowed uniformly (t → k t, k ≥ 1: velocities ÷ k,
-  accelerations ÷ k²) so the TCP stays under ``cartesian_speed_m_s``.
+  and s̈ ≤ min_j a_j/|Δq_j|, in closed form. The arm stays exactly on the checked line (transit edges).
+- A curved joint path (the IK samples of a Cartesian line): a shape-preserving cubic (PCHIP) through the samples,
+  timed by toppra (Pham & Pham 2018, reachability analysis) under the same limits, rest to rest; then slowed
+  uniformly (t → k t, k ≥ 1: velocities ÷ k, accelerations ÷ k²) so the TCP stays under ``cartesian_speed_m_s``;
+  the timed samples can be put back on the path the waypoints sample (``project``).
 
-Every segment's duration is stretched up to a whole number of sample periods (a uniform slow-down again), so the
-segment boundaries fall on samples and every sample is k · ``sample_period_s`` from the start. Limits are aimed
-at ``safety_factor`` of their value so the samples keep them between toppra's grid points.
+Every segment's duration is stretched to a whole number of sample periods (a uniform slow-down again), so segment
+boundaries fall on samples. Limits are aimed at ``safety_factor`` of their value so the samples keep them between
+toppra's grid points.
 """
 
 from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import msgspec
@@ -26,12 +26,17 @@ import numpy as np
 import toppra
 import toppra.algorithm
 import toppra.constraint
+from scipy.interpolate import PchipInterpolator
 
 from msgs.errors import GloveboxError
 from robots.robot_model import N_JOINTS, fk_frame, load_model
 
 LIMITS_PATH = Path(__file__).with_name("motion_limits.toml")
 toppra.setup_logging("WARNING")
+
+
+MAX_STRETCH = 20.0
+"""The most a curved path's timing is slowed uniformly to make its samples keep the limits."""
 
 
 class TrajectoryLimitsError(GloveboxError):
@@ -132,12 +137,28 @@ def _trapezoid_s(tau: np.ndarray, q_a, q_b, limits: MotionLimits, duration: floa
     return np.clip(s, 0.0, 1.0)
 
 
-def sample_curve(qs, limits: MotionLimits, cartesian: bool = True) -> np.ndarray:
+class _ShapePreservingPath(toppra.SplineInterpolator):
+    """toppra's path through the waypoints, by the piecewise cubic Hermite interpolant that preserves each joint's
+    shape (scipy's PCHIP, Fritsch–Carlson slopes) instead of the C² cubic spline: each joint stays within its
+    neighbouring waypoints' range (no overshoot of a joint limit the waypoints sit on) and where the path turns
+    sharply (a joint reaching its limit) the curve does not ring around it. C¹: the velocity is continuous."""
+
+    def __init__(self, ss_waypoints: np.ndarray, waypoints: np.ndarray):
+        super().__init__(ss_waypoints, waypoints)
+        self.cspl = PchipInterpolator(ss_waypoints, waypoints, axis=0)
+        self.cspld = self.cspl.derivative()
+        self.cspldd = self.cspld.derivative()
+
+
+def sample_curve(qs, limits: MotionLimits, cartesian: bool = True,
+                 project: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
     """A joint path through the configurations ``qs`` ((m, 7); one configuration gives itself), rest to rest, timed
     by toppra and sampled every ``sample_period_s``: (n + 1, 7) radians, first and last exactly qs[0] and qs[-1].
-    ``cartesian``: keep the TCP under ``cartesian_speed_m_s``. The samples are clipped to the joint limits and,
-    when their finite differences break a limit anyway, slowed uniformly until they keep it. Raises
-    TrajectoryLimitsError when toppra finds no parameterisation."""
+    ``cartesian``: keep the TCP under ``cartesian_speed_m_s``. ``project``: maps the timed samples back onto the
+    path the configurations sample (the spline between them is not that path: a Cartesian line's samples go back
+    on the line, planner.motion.cartesian.project_onto_line); without it the samples are clipped to the joint
+    limits. When their finite differences break a limit anyway, the samples are slowed uniformly until they keep
+    it. Raises TrajectoryLimitsError when toppra finds no parameterisation."""
     qs = np.asarray(qs, dtype=float)
     if len(qs) == 1:
         return qs.copy()
@@ -148,7 +169,7 @@ def sample_curve(qs, limits: MotionLimits, cartesian: bool = True) -> np.ndarray
         return qs[[0, -1]]
     keep = np.concatenate([[True], np.diff(chord) > 1e-12])
     qs, chord = qs[keep], chord[keep]
-    path = toppra.SplineInterpolator(chord / chord[-1], qs)
+    path = _ShapePreservingPath(chord / chord[-1], qs)
     f = limits.safety_factor
     v = f * np.asarray(limits.velocity_rad_s)
     a = f * np.asarray(limits.acceleration_rad_s2)
@@ -177,6 +198,8 @@ def sample_curve(qs, limits: MotionLimits, cartesian: bool = True) -> np.ndarray
         # the spline through samples that sit on a joint limit overshoots it by ~1e-4 rad: the limit holds
         out = np.clip(out, lower, upper)
         out[0], out[-1] = qs[0], qs[-1]
+        if project is not None:
+            out = project(out)
         # the samples themselves must keep the limits (clipping kinks the velocity; toppra keeps the limits at its
         # grid points only): slow down uniformly until they do (a kink's finite-difference acceleration falls as 1/k)
         velocity = np.diff(out, axis=0) / dt
@@ -185,6 +208,9 @@ def sample_curve(qs, limits: MotionLimits, cartesian: bool = True) -> np.ndarray
         if max(over_v, over_a) <= 1.0:
             break
         stretch *= max(over_v, over_a) * 1.02
+        if stretch > MAX_STRETCH:
+            raise TrajectoryLimitsError(f"the samples keep the joint limits only slowed more than {MAX_STRETCH:g}× "
+                                        "below the time-optimal timing (a sharp turn in the joint path)")
     return out
 
 

@@ -280,7 +280,8 @@ def _via_above(solver: IKSolver, scene: MotionScene, q_goal: np.ndarray, lift_m:
     constant orientation, checked densely; None when it cannot be followed."""
     from planner.motion.cartesian import follow_line  # the Cartesian segments' own line follower
 
-    line = follow_line(solver, scene, "transit", q_goal, np.array([0.0, 0.0, lift_m]), step_m=0.02)
+    line = follow_line(solver, scene, "transit", q_goal, np.array([0.0, 0.0, lift_m]), step_m=0.02,
+                       exact=False)
     return np.array(line.q) if line.ok else None
 
 
