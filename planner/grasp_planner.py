@@ -1,32 +1,23 @@
 """The planning loop (thesis chapter 4 with the improvements of docs/design.md §7.3): object → candidates →
-reachability pre-check → one IK batch → the first feasible plan, or every feasible plan ranked.
+reachability pre-check → one IK batch → the first feasible plan, or every feasible plan ranked. ``plan_grasp`` is
+pure and deterministic (same request, same plan; ``header.stamp_ns`` and ``elapsed_ms`` aside) and never raises for
+bad input: it answers ``success=False`` with the reason. Per request:
 
-``plan_grasp`` is pure and deterministic (the same request gives the same plan; only ``header.stamp_ns`` and
-``elapsed_ms`` differ) and never raises for bad input: it answers ``success=False`` with the reason.
+1. resolve and check the object (planner.grasp_object); refused with the reason when unknown or malformed.
+2. the candidates in the thesis's order, reordered by the task hint (planner.candidates).
+3. reach pre-check (robots.reachability: none within reach is "out of reach" at once, no IK), then the gripper
+   pre-check (planner.gripper_clearance: the gripper hitting something on its approach-to-grasp line).
+4. one IK batch (approach, grasp, the line between them, the lift ``LIFT_CHECK_M`` up); first-feasible stops at
+   the first success, ranked checks all and orders them by planner.grasp_quality.
+5. every "ok" re-checked (``answer_mismatch``: FK of its joints gives its poses) and its approach and lift lines
+   followed as the pick motion will (``motion_line_check``), or the candidate is refused and the next tried.
 
-Order of work for a request:
-1. resolve and check the object (planner.grasp_object): unknown, non-finite, negative, under the floor,
-   not upright → refused with the reason.
-2. generate the candidates in the thesis's order, reordered by the task hint (planner.candidates); those the
-   gripper cannot take or a unique object's rule refuses carry their reason and skip IK.
-3. reachability pre-check (robots.reachability) of each remaining grasp and approach TCP pose; when no
-   candidate is within the arm's reach the plan is "out of reach" at once, with no IK. Then the gripper
-   pre-check (planner.gripper_clearance): a gripper that would hit the glovebox, the robot base, an obstacle
-   or the target on its approach-to-grasp line is refused without IK (the IK would refuse it too, slowly).
-4. one IK batch of what is left (approach and grasp pose, the straight line between them and the lift,
-   ``LIFT_CHECK_M`` straight up from the grasp); first-feasible
-   stops the batch at the first success (``stop_at_first``), ranked checks them all and orders the feasible
-   ones by planner.grasp_quality (grip margin and kinematics; task-preferred family first when a task is given).
-5. every "ok" is re-checked before it becomes a plan (``answer_mismatch``: both joint vectors within limits,
-   pinocchio's FK of each giving its pose), so a faulty or remote checker cannot produce a wrong plan.
-
-Every candidate tried and refused is listed in ``rejections`` with its reason, in the order tried; the reasons
-decided before IK start "out of reach", "gripper collision", "wider than the gripper", "too short", "branch in
-the way"; those from the IK start with its verdict (msgs.ik.REASONS) or "forced_failure".
+Every refused candidate is in ``rejections`` with its reason, in the order tried.
 """
 
 from __future__ import annotations
 
+import threading
 import time
 
 import msgspec
@@ -45,10 +36,12 @@ from planner.grasp_quality import grasp_score, ranked_score
 from planner.grip_margin import grip_margin
 from planner.gripper_clearance import gripper_collisions
 from planner.ik_interface import IKChecker
+from planner.motion.cartesian import pick_lines_problem
 from robots.catalog import Catalog
 from robots.collision_model import InvalidObstacleError, obstacle_geometries
 from robots.fk_referee import judge_ik_answer
 from robots.geometry import quaternions_from_rotations
+from robots.ik_solver import IKSolver
 from robots.reachability import MARGIN_M as REACH_MARGIN_M
 from robots.reachability import reach_geometry
 from robots.robot_model import TCP_FRAME, URDF_PATH
@@ -155,6 +148,8 @@ def plan_grasp_families(request: GraspRequest, checker: IKChecker, catalog: Cata
                 if why:
                     r = IKCandidateResult(ok=False, reason="invalid", approach=r.approach, grasp=r.grasp,
                                           detail=f"the IK answer failed the planner's re-check: {why}")
+                elif r.ok:
+                    r = motion_line_check(c, r)
                 outcome[c.index] = r
                 found = found or r.ok
             # first-feasible stops at the checker's first "ok"; when that one failed the re-check, go on after it
@@ -212,6 +207,31 @@ def answer_mismatch(c: GraspCandidate, r: IKCandidateResult) -> str:
         if not verdict.ok:
             return verdict.reason
     return ""
+
+
+MOTION_LINE = "motion line: "
+"""The detail of a ``line_blocked`` rejection the planner itself gave (``motion_line_check``)."""
+_solvers = threading.local()
+
+
+def _line_solver() -> IKSolver:
+    """This thread's IK solver for the line checks (a solver is not thread-safe; built once per thread)."""
+    if not hasattr(_solvers, "solver"):
+        _solvers.solver = IKSolver()
+    return _solvers.solver
+
+
+def motion_line_check(c: GraspCandidate, r: IKCandidateResult) -> IKCandidateResult:
+    """``r`` (an "ok" for candidate ``c``), or ``line_blocked`` with the detail "motion line: …" when the pick
+    motion could not follow the plan's approach line from its approach joints to its grasp joints, or its lift
+    (``LIFT_CHECK_M``), by the motion planner's own line follower (planner.motion.cartesian.pick_lines_problem).
+    The IK validator follows these lines by its own rule; a plan whose Cartesian segments the motion cannot follow
+    is not a plan, so the candidate is refused here and the next one tried."""
+    why = pick_lines_problem(_line_solver(), r.approach.q, r.grasp.q, c.position, LIFT_CHECK_M)
+    if not why:
+        return r
+    return IKCandidateResult(ok=False, reason="line_blocked", approach=r.approach, grasp=r.grasp,
+                             detail=f"{MOTION_LINE}{why}")
 
 
 def is_ik_rejection(reason: str) -> bool:
@@ -315,6 +335,8 @@ def _ik_reason(r: IKCandidateResult) -> str:
         where = f" at the approach pose{': ' + r.approach.detail if r.approach.detail else ''}"
     elif r.grasp is not None and not r.grasp.ok:
         where = f" at the grasp pose{': ' + r.grasp.detail if r.grasp.detail else ''}"
+    elif r.reason == "line_blocked" and r.detail.startswith(MOTION_LINE):
+        where = f" on the pick's {r.detail.removeprefix(MOTION_LINE)}"
     elif r.reason == "line_blocked" and r.detail.startswith("lift:"):
         where = f" on the lift: {r.detail.split(': ', 1)[1]}"
     elif r.reason == "line_blocked":

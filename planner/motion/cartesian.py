@@ -35,6 +35,8 @@ CHORD_TOLERANCE_M = 2e-4
 2 mm: the trajectory's samples lie between them."""
 _CHORD_FRACTIONS = (0.25, 0.5, 0.75)
 LIMIT_EPS_RAD = 1e-6
+ARRIVAL_TOLERANCE_RAD = 1e-3
+"""The approach line must arrive at the plan's grasp joints within this (rad), or it is on another branch."""
 PROJECTION_MAX_RAD = 0.01
 """The most a timed sample's joints may move to get back on the line (rad): more, and the timed path is not near
 the line's joint path (it cut a corner)."""
@@ -180,3 +182,20 @@ def project_onto_line(solver: IKSolver, segment: CartesianSegment, samples: np.n
                                      f"{moved:.3f} rad from the line's joint path")
         out[k] = q
     return out
+
+
+def pick_lines_problem(solver: IKSolver, q_approach, q_eef, grasp_position_m, lift_m: float) -> str:
+    """Why a grasp plan's approach (the TCP from where ``q_approach`` puts it to ``grasp_position_m``, arriving at
+    ``q_eef`` within ``ARRIVAL_TOLERANCE_RAD``) and lift (``lift_m`` straight up from ``q_eef``) cannot be followed
+    by ``follow_line`` as the pick motion will follow them, or "". Kinematics only: the IK validator has checked
+    these lines for collision."""
+    q_approach, q_eef = np.asarray(q_approach, dtype=float), np.asarray(q_eef, dtype=float)
+    vector = np.asarray(grasp_position_m, dtype=float) - fk_frame(q_approach).translation
+    approach = follow_line(solver, None, "approach", q_approach, vector)
+    if not approach.ok:
+        return approach.detail
+    arrival = float(np.abs(np.asarray(approach.q[-1]) - q_eef).max())
+    if arrival > ARRIVAL_TOLERANCE_RAD:
+        return f"the approach line arrives {arrival:.4f} rad from the grasp joints (another branch)"
+    lift = follow_line(solver, None, "lift", q_eef, np.array([0.0, 0.0, lift_m]))
+    return lift.detail if not lift.ok else ""

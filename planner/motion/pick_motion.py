@@ -25,7 +25,7 @@ from msgs.grasp import GraspPlan
 from msgs.header import Header
 from msgs.objects import Obstacle
 from msgs.robot import JointTrajectory
-from planner.motion.cartesian import CartesianLineError, follow_line, project_onto_line
+from planner.motion.cartesian import ARRIVAL_TOLERANCE_RAD, CartesianLineError, follow_line, project_onto_line
 from planner.motion.collision import MotionScene
 from planner.motion.time_parameterisation import (
     MotionLimits,
@@ -139,7 +139,7 @@ class PickMotionPlanner:
             return fail(approach.reason, approach.detail, transit=transit)
         q_line = np.array(approach.q)
         arrival = float(np.abs(q_line[-1] - q_eef).max())
-        if arrival > 1e-3:
+        if arrival > ARRIVAL_TOLERANCE_RAD:
             return fail("no_path", f"the approach line arrives {arrival:.4f} rad from the plan's grasp joints (another "
                                    "branch)", transit=transit)
         q_line[-1] = q_eef
