@@ -2,16 +2,15 @@
 the TCP's +x, lift straight up, retreat back along the approach line), as joint configurations.
 
 The line p(s) = p_from + s d, R constant, s ∈ [0, 1], is sampled every ``LINE_STEP_M``; each sample is solved by
-Levenberg–Marquardt from the previous sample's joints alone (robots.ik_solver ``track``: no restarts, so the arm
-stays on one branch) and re-checked by pinocchio's FK (1e-4 m, 1e-3 rad). Between two samples the arm moves on
-the joint chord; where that chord takes the TCP more than ``CHORD_TOLERANCE_M`` off the line, or a joint moves
-faster than ``MAX_JOINT_RATE_RAD_M`` per metre of line, the step is halved (down to ``MIN_STEP_M``), so the
-samples are dense where the joints move fast (a joint limit reached, a wrist near a singularity). A jump that
-halving does not shrink is a branch change: the line cannot be followed. Collision is checked by the pick's
-motion scene for the segment (planner.motion.collision), densely between the samples too.
+Levenberg–Marquardt from the previous sample's joints alone (robots.ik_solver ``track``: no restarts, one branch)
+and re-checked by pinocchio's FK (1e-4 m, 1e-3 rad). Where the joint chord between two samples takes the TCP more
+than ``CHORD_TOLERANCE_M`` off the line, or a joint moves faster than ``MAX_JOINT_RATE_RAD_M``, the step is halved
+(down to ``MIN_STEP_M``); a jump halving does not shrink is a branch change: the line cannot be followed. Where a
+joint arrives at or leaves its limit the joint path turns a corner; the timed path stops there (``pieces``).
+Collision: the pick's motion scene for the segment (planner.motion.collision), densely between samples too.
 
-``project_onto_line`` puts timed samples (planner.motion.time_parameterisation) back on the line by the same IK,
-so the time parameterisation's spline cannot carry the TCP off it.
+``sample_segment`` times a segment and puts every timed sample back on the line by the same IK
+(``project_onto_line``): the interpolant between the samples is not the line's joint path.
 """
 
 from __future__ import annotations
@@ -21,8 +20,9 @@ import numpy as np
 
 from msgs.errors import GloveboxError
 from planner.motion.collision import MotionScene
+from planner.motion.time_parameterisation import MotionLimits, sample_curve
 from robots.ik_solver import POSITION_TOLERANCE_M, ROTATION_TOLERANCE_RAD, IKSolver
-from robots.robot_model import ARM_JOINTS, fk_frame, joint_limits
+from robots.robot_model import fk_frame, joint_limits
 
 LINE_STEP_M = 0.01
 MIN_STEP_M = 0.00125
@@ -50,7 +50,9 @@ class CartesianSegment(msgspec.Struct, kw_only=True):
     """``ok`` with ``q`` ((n, 7) radians, from the start configuration to the end of the line), or ``reason``
     (``no_path``) and ``detail`` (where and why the line cannot be followed), with ``q`` the part that could (the
     start configuration at least). The line: ``origin_m`` (3,), ``displacement_m`` (3,), ``rotation`` (3×3, the
-    TCP's constant orientation)."""
+    TCP's constant orientation). ``corners``: index k of each step q[k − 1] → q[k] in which a joint arrives at or
+    leaves its limit (``limit_corner``; halved to the shortest step): the timed path stops at both ends
+    (``pieces``)."""
 
     name: str
     ok: bool
@@ -60,6 +62,7 @@ class CartesianSegment(msgspec.Struct, kw_only=True):
     origin_m: list[float] = []
     displacement_m: list[float] = []
     rotation: list[list[float]] = []
+    corners: list[int] = []
 
 
 def chord_deviation_m(q_a: np.ndarray, q_b: np.ndarray, origin: np.ndarray, direction: np.ndarray) -> float:
@@ -72,14 +75,13 @@ def chord_deviation_m(q_a: np.ndarray, q_b: np.ndarray, origin: np.ndarray, dire
     return worst
 
 
-def arrived_at_limit(q_a: np.ndarray, q_b: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> int:
-    """1 + the first joint that is off its limit at ``q_a`` and on it (within ``LIMIT_EPS_RAD``) at ``q_b``, or 0.
-    The IK holds such a joint at its limit and swings the others to keep the TCP on the line: the joint path turns
-    a corner there, which no smooth timed path through the samples follows."""
-    margin_a = np.minimum(q_a - lower, upper - q_a)
-    margin_b = np.minimum(q_b - lower, upper - q_b)
-    hit = np.flatnonzero((margin_a > LIMIT_EPS_RAD) & (margin_b <= LIMIT_EPS_RAD))
-    return int(hit[0]) + 1 if len(hit) else 0
+def limit_corner(q_a: np.ndarray, q_b: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
+    """Whether a joint arrives at or leaves its limit (within ``LIMIT_EPS_RAD``) between ``q_a`` and ``q_b``. The
+    IK holds a joint at its limit and swings the others to keep the TCP on the line: the joint path turns a corner
+    there, which no smooth timed path through the samples follows at speed."""
+    on_a = np.minimum(q_a - lower, upper - q_a) <= LIMIT_EPS_RAD
+    on_b = np.minimum(q_b - lower, upper - q_b) <= LIMIT_EPS_RAD
+    return bool(np.any(on_a != on_b))
 
 
 def _step_problem(solver: IKSolver, q: np.ndarray, q_next: np.ndarray | None, p: np.ndarray, rotation: np.ndarray,
@@ -96,10 +98,6 @@ def _step_problem(solver: IKSolver, q: np.ndarray, q_next: np.ndarray | None, p:
         return f"a joint would jump {jump:.2f} rad in {step_m * 1e3:.1f} mm (branch change or singularity)"
     if not exact:
         return ""
-    lower, upper = joint_limits()
-    j = arrived_at_limit(q, q_next, lower, upper)
-    if j:
-        return f"{ARM_JOINTS[j - 1]} reaches its limit (the others would swing round it: a corner in the joint path)"
     off = chord_deviation_m(q, q_next, origin, direction) if direction.any() else 0.0
     if off > CHORD_TOLERANCE_M:
         return f"the joint path between samples leaves the line by {off * 1e3:.2f} mm"
@@ -126,14 +124,20 @@ def follow_line(solver: IKSolver, scene: MotionScene | None, name: str, q_from, 
     def refuse(s: float, why: str) -> CartesianSegment:
         where = f"{name} at {s * 100:.0f} % of {length * 100:.0f} cm"
         return CartesianSegment(name=name, ok=False, reason="no_path", q=np.array(out).tolist(),
-                                detail=f"{where}: {why}", **line)
+                                detail=f"{where}: {why}", corners=corners, **line)
 
+    limits = joint_limits()
+    corners: list[int] = []
     s, h = 0.0, nominal
     while s < 1.0 - 1e-12:
         s_next = min(1.0, s + h)
         p = p0 + s_next * d
         q_next = solver.track(p, rotation, q, LINE_ITERATIONS)
         why = _step_problem(solver, q, q_next, p, rotation, (s_next - s) * length, exact, p0, direction)
+        corner = exact and not why and limit_corner(q, q_next, *limits)
+        if corner and h > smallest * (1 + 1e-9):
+            h = max(h / 2, smallest)  # the corner within the shortest step
+            continue
         if why:
             if exact and h > smallest * (1 + 1e-9):
                 h = max(h / 2, smallest)  # denser samples where the joints move fast
@@ -145,10 +149,12 @@ def follow_line(solver: IKSolver, scene: MotionScene | None, name: str, q_from, 
                 blocked = (1.0, q_next)
             if blocked is not None:
                 return refuse(s_next, scene.first_collision(blocked[1], name))
+        if corner:
+            corners.append(len(out))
         out.append(q_next)
         q, s = q_next, s_next
         h = min(nominal, h * 2)
-    return CartesianSegment(name=name, ok=True, q=np.array(out).tolist(), **line)
+    return CartesianSegment(name=name, ok=True, q=np.array(out).tolist(), corners=corners, **line)
 
 
 def project_onto_line(solver: IKSolver, segment: CartesianSegment, samples: np.ndarray) -> np.ndarray:
@@ -199,3 +205,23 @@ def pick_lines_problem(solver: IKSolver, q_approach, q_eef, grasp_position_m, li
         return f"the approach line arrives {arrival:.4f} rad from the grasp joints (another branch)"
     lift = follow_line(solver, None, "lift", q_eef, np.array([0.0, 0.0, lift_m]))
     return lift.detail if not lift.ok else ""
+
+
+def pieces(segment: CartesianSegment) -> list[np.ndarray]:
+    """The segment's joint samples split at both ends of each corner step (consecutive pieces share a sample): the
+    pieces between corners are smooth, a corner step (``MIN_STEP_M`` long) is a straight joint chord, and each is
+    timed on its own, rest to rest."""
+    q = np.asarray(segment.q, dtype=float)
+    cuts = sorted({0, len(q) - 1, *[j for k in segment.corners for j in (k - 1, k) if 0 < j < len(q) - 1]})
+    return [q[a:b + 1] for a, b in zip(cuts[:-1], cuts[1:], strict=True) if b > a]
+
+
+def sample_segment(solver: IKSolver, segment: CartesianSegment, limits: MotionLimits) -> np.ndarray:
+    """The segment timed (planner.motion.time_parameterisation.sample_curve, each of its ``pieces`` rest to rest)
+    with every timed sample put back on its line (``project_onto_line``): (n + 1, 7) radians, first and last the
+    segment's. Raises TrajectoryLimitsError or CartesianLineError."""
+    def project(samples: np.ndarray) -> np.ndarray:
+        return project_onto_line(solver, segment, samples)
+
+    timed = [sample_curve(piece, limits, project=project) for piece in pieces(segment)]
+    return np.vstack([timed[0], *[t[1:] for t in timed[1:]]])

@@ -25,13 +25,12 @@ from msgs.grasp import GraspPlan
 from msgs.header import Header
 from msgs.objects import Obstacle
 from msgs.robot import JointTrajectory
-from planner.motion.cartesian import ARRIVAL_TOLERANCE_RAD, CartesianLineError, follow_line, project_onto_line
+from planner.motion.cartesian import ARRIVAL_TOLERANCE_RAD, CartesianLineError, follow_line, sample_segment
 from planner.motion.collision import MotionScene
 from planner.motion.time_parameterisation import (
     MotionLimits,
     TrajectoryLimitsError,
     load_limits,
-    sample_curve,
     sample_hold,
     sample_line,
 )
@@ -164,16 +163,12 @@ class PickMotionPlanner:
         limits = self.limits
         path = np.array(transit.path)
         approach = msgspec.structs.replace(approach, q=q_line.tolist())
-
-        def on_line(seg):  # the timed samples of a Cartesian segment stay on its line, not on the spline
-            return lambda samples: project_onto_line(self.solver, seg, samples)
-
         try:
             parts = [("transit", sample_line(a, b, limits)) for a, b in zip(path[:-1], path[1:], strict=True)]
-            parts += [("approach", sample_curve(q_line, limits, project=on_line(approach))),
+            parts += [("approach", sample_segment(self.solver, approach, limits)),
                       ("close", sample_hold(q_eef, limits.gripper_close_s, limits)),
-                      ("lift", sample_curve(lift.q, limits, project=on_line(lift))),
-                      ("retreat", sample_curve(retreat.q, limits, project=on_line(retreat)))]
+                      ("lift", sample_segment(self.solver, lift, limits)),
+                      ("retreat", sample_segment(self.solver, retreat, limits))]
         except TrajectoryLimitsError as exc:
             return fail("trajectory_limits", str(exc), transit=transit)
         except CartesianLineError as exc:
