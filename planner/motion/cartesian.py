@@ -15,14 +15,17 @@ Collision: the pick's motion scene for the segment (planner.motion.collision), d
 
 from __future__ import annotations
 
+import threading
+
 import msgspec
 import numpy as np
+import pinocchio as pin
 
 from msgs.errors import GloveboxError
 from planner.motion.collision import MotionScene
 from planner.motion.time_parameterisation import MotionLimits, sample_curve
 from robots.ik_solver import POSITION_TOLERANCE_M, ROTATION_TOLERANCE_RAD, IKSolver
-from robots.robot_model import fk_frame, joint_limits
+from robots.robot_model import TCP_FRAME, fk_frame, joint_limits, load_model
 
 LINE_STEP_M = 0.01
 MIN_STEP_M = 0.00125
@@ -33,13 +36,15 @@ MAX_JOINT_RATE_RAD_M = MAX_JOINT_STEP_RAD / LINE_STEP_M
 CHORD_TOLERANCE_M = 2e-4
 """How far the TCP may leave the line on the joint chord between two samples (m), a tenth of the re-check's
 2 mm: the trajectory's samples lie between them."""
-_CHORD_FRACTIONS = (0.25, 0.5, 0.75)
 LIMIT_EPS_RAD = 1e-6
 ARRIVAL_TOLERANCE_RAD = 1e-3
 """The approach line must arrive at the plan's grasp joints within this (rad), or it is on another branch."""
 PROJECTION_MAX_RAD = 0.01
 """The most a timed sample's joints may move to get back on the line (rad): more, and the timed path is not near
 the line's joint path (it cut a corner)."""
+
+
+_fk_data = threading.local()
 
 
 class CartesianLineError(GloveboxError):
@@ -65,14 +70,21 @@ class CartesianSegment(msgspec.Struct, kw_only=True):
     corners: list[int] = []
 
 
+def _tcp_position(q: np.ndarray) -> np.ndarray:
+    """The TCP's position (m) at ``q`` by pinocchio's FK, with this thread's own model data (a hot path)."""
+    local = _fk_data.__dict__
+    if "data" not in local:
+        model = load_model()
+        local.update(model=model, data=model.createData(), frame=model.getFrameId(TCP_FRAME))
+    pin.forwardKinematics(local["model"], local["data"], q)
+    return pin.updateFramePlacement(local["model"], local["data"], local["frame"]).translation
+
+
 def chord_deviation_m(q_a: np.ndarray, q_b: np.ndarray, origin: np.ndarray, direction: np.ndarray) -> float:
-    """The TCP's largest distance (m) from the infinite line origin + t · direction (unit) at interior points of
-    the joint chord q_a → q_b."""
-    worst = 0.0
-    for w in _CHORD_FRACTIONS:
-        r = fk_frame((1 - w) * q_a + w * q_b).translation - origin
-        worst = max(worst, float(np.linalg.norm(r - (r @ direction) * direction)))
-    return worst
+    """The TCP's distance (m) from the infinite line origin + t · direction (unit) at the middle of the joint chord
+    q_a → q_b (the chord's TCP path bends away from the line smoothly, most in its middle for a short step)."""
+    r = _tcp_position(0.5 * (q_a + q_b)) - origin
+    return float(np.linalg.norm(r - (r @ direction) * direction))
 
 
 def limit_corner(q_a: np.ndarray, q_b: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
@@ -212,6 +224,8 @@ def pieces(segment: CartesianSegment) -> list[np.ndarray]:
     pieces between corners are smooth, a corner step (``MIN_STEP_M`` long) is a straight joint chord, and each is
     timed on its own, rest to rest."""
     q = np.asarray(segment.q, dtype=float)
+    if len(q) < 2:
+        return [q]
     cuts = sorted({0, len(q) - 1, *[j for k in segment.corners for j in (k - 1, k) if 0 < j < len(q) - 1]})
     return [q[a:b + 1] for a, b in zip(cuts[:-1], cuts[1:], strict=True) if b > a]
 

@@ -1,5 +1,6 @@
-"""``planner.benchmarks.motion`` runs and reports in the shape the issue asks for (ours first, then the peer); and a
-pick trajectory is the same bytes in another process (what lets ``glovebox check`` re-run motion planning)."""
+"""``planner.benchmarks.motion`` runs and reports in its documented shape (transit: ours first, then the peer; whole
+picks by object, with failures by reason and each Cartesian segment's deviation from its line); and a pick
+trajectory is the same bytes in another process (what lets ``glovebox check`` re-run motion planning)."""
 
 import hashlib
 import os
@@ -8,7 +9,15 @@ import sys
 
 import msgspec
 
-from planner.benchmarks.motion import MotionBenchOptions, MotionBenchReport, run
+from planner.benchmarks.motion import (
+    MotionBenchOptions,
+    MotionBenchReport,
+    PickBenchOptions,
+    pick_placements,
+    run,
+    run_picks,
+)
+from planner.motion.trajectory_check import LINE_TOLERANCE_M
 
 _PICK = """
 import hashlib, msgspec
@@ -38,6 +47,43 @@ def test_bench_motion_small_run():
         assert {"name", "n", "success", "median_ms", "p95_ms", "path_length_rad", "duration_s"} <= set(p)
         assert p["n"] == 4 and 0.0 <= p["success"] <= 1.0
     assert "rrt_connect" in report.table()
+
+
+def test_bench_motion_picks_small_run():
+    names = ["small_can", "medium_can"]
+    report = run_picks(PickBenchOptions(n=4, seed=11), progress=False, names=names)
+    assert [o.name for o in report.objects] == names and report.total.placements == 4
+    for o in [*report.objects, report.total]:
+        assert o.executed <= o.plans <= o.placements
+        assert sum(o.failures.values()) == o.placements - o.executed
+        assert o.failures.get("no_plan", 0) == o.placements - o.plans
+        assert all(0.0 <= d <= LINE_TOLERANCE_M * 1e3 for d in o.deviation_mm.values()), o.deviation_mm
+    assert report.total.executed >= 1 and set(report.total.deviation_mm) == {"approach", "lift", "retreat"}
+    assert report.executed_of_plans == report.total.executed / report.total.plans
+    decoded = msgspec.json.decode(msgspec.json.encode(MotionBenchReport(planners=[], placements_drawn=0,
+                                                                        placements_planned=0, picks=report)))
+    assert decoded["picks"]["total"]["placements"] == 4
+    table = report.table()
+    assert all(name in table for name in names) and "| all | 4 |" in table
+
+
+def test_pick_placements_are_seeded_and_spread_over_the_objects():
+    names = ["small_can", "scale", "broom"]
+
+    def objects(seed):
+        return [r.object for r in pick_placements(6, seed=seed, names=names)]
+
+    a = objects(3)
+    assert [o.label for o in a] == ["small_can"] * 2 + ["scale"] * 2 + ["broom"] * 2
+    assert a == objects(3) and a != objects(4)
+    assert len({o.yaw_deg for o in a}) == 6
+
+
+def test_bench_motion_cli_refuses_nothing_to_run():
+    env = {**os.environ, "PYTHONPATH": os.getcwd()}
+    done = subprocess.run([sys.executable, "-m", "nodes.cli.main", "bench", "motion", "--n", "0", "--picks", "0"],
+                          capture_output=True, text=True, env=env, timeout=120)
+    assert done.returncode == 2 and "--picks" in done.stderr
 
 
 def test_same_pick_same_trajectory_in_another_process():
