@@ -37,6 +37,10 @@ CHORD_TOLERANCE_M = 2e-4
 """How far the TCP may leave the line on the joint chord between two samples (m), a tenth of the re-check's
 2 mm: the trajectory's samples lie between them."""
 LIMIT_EPS_RAD = 1e-6
+MAX_RATE_CHANGE_RAD_M = 2.0
+"""How much a joint's rate (rad per metre of line) may change from one step to the next before the step is halved;
+at the shortest step, a larger change is a corner (the joint path turns sharply: a joint limit, a near-singular
+wrist)."""
 ARRIVAL_TOLERANCE_RAD = 1e-3
 """The approach line must arrive at the plan's grasp joints within this (rad), or it is on another branch."""
 PROJECTION_MAX_RAD = 0.01
@@ -140,13 +144,16 @@ def follow_line(solver: IKSolver, scene: MotionScene | None, name: str, q_from, 
 
     limits = joint_limits()
     corners: list[int] = []
+    prev_rate = None
     s, h = 0.0, nominal
     while s < 1.0 - 1e-12:
         s_next = min(1.0, s + h)
         p = p0 + s_next * d
         q_next = solver.track(p, rotation, q, LINE_ITERATIONS)
         why = _step_problem(solver, q, q_next, p, rotation, (s_next - s) * length, exact, p0, direction)
-        corner = exact and not why and limit_corner(q, q_next, *limits)
+        rate = (q_next - q) / max((s_next - s) * length, 1e-12) if q_next is not None else None
+        corner = exact and not why and (limit_corner(q, q_next, *limits) or (
+            prev_rate is not None and float(np.abs(rate - prev_rate).max()) > MAX_RATE_CHANGE_RAD_M))
         if corner and h > smallest * (1 + 1e-9):
             h = max(h / 2, smallest)  # the corner within the shortest step
             continue
@@ -164,7 +171,7 @@ def follow_line(solver: IKSolver, scene: MotionScene | None, name: str, q_from, 
         if corner:
             corners.append(len(out))
         out.append(q_next)
-        q, s = q_next, s_next
+        q, s, prev_rate = q_next, s_next, rate
         h = min(nominal, h * 2)
     return CartesianSegment(name=name, ok=True, q=np.array(out).tolist(), corners=corners, **line)
 
