@@ -16,6 +16,7 @@ from planner.motion.cartesian import (
     CartesianLineError,
     follow_line,
     pick_lines_problem,
+    pieces,
     project_onto_line,
 )
 from planner.motion.pick_motion import PickMotionPlanner
@@ -78,6 +79,23 @@ def test_the_line_ends_where_the_arm_cannot_keep_to_it(checker):
     dense = np.array([fk_frame((1 - t) * a + t * b).translation for a, b in zip(q[:-1], q[1:], strict=True)
                       for t in w])
     assert _distance_to_line(dense, origin, direction).max() <= 1.5 * CHORD_TOLERANCE_M
+
+
+def test_a_sharp_turn_of_the_joint_path_is_a_corner_the_timing_stops_at(checker, motion):
+    # this broom grasp's lift: a joint's rate triples within the last centimetre (4.8 → 15.6 rad/m)
+    request = grasp_request(catalog_object("broom", 0.4724, -0.0021, 10.14))
+    plan = plan_grasp(request, checker)
+    assert plan.success, plan.reason
+    lift = follow_line(checker.solver, None, "lift", plan.q_eef, [0.0, 0.0, 0.10])
+    assert lift.ok and lift.corners, lift.detail
+    parts = pieces(lift)
+    assert len(parts) >= 3 and sum(len(p) - 1 for p in parts) == len(lift.q) - 1
+    assert all(np.array_equal(a[-1], b[0]) for a, b in zip(parts[:-1], parts[1:], strict=True))
+    k = lift.corners[0]
+    assert any(len(p) == 2 and np.array_equal(p, np.array(lift.q)[k - 1:k + 1]) for p in parts)
+    pick = run_local_pick(request, checker=checker, planner=motion)
+    assert pick.result is not None and pick.result.success, pick.detail
+    assert max(line_deviations_m(pick.trajectory).values()) <= LINE_TOLERANCE_M
 
 
 def test_timed_samples_are_put_back_on_the_line(checker):
