@@ -15,6 +15,7 @@ Collision: the pick's motion scene for the segment (planner.motion.collision), d
 
 from __future__ import annotations
 
+import math
 import threading
 
 import msgspec
@@ -88,16 +89,19 @@ def chord_deviation_m(q_a: np.ndarray, q_b: np.ndarray, origin: np.ndarray, dire
     """The TCP's distance (m) from the infinite line origin + t · direction (unit) at the middle of the joint chord
     q_a → q_b (the chord's TCP path bends away from the line smoothly, most in its middle for a short step)."""
     r = _tcp_position(0.5 * (q_a + q_b)) - origin
-    return float(np.linalg.norm(r - (r @ direction) * direction))
+    along = float(r @ direction)
+    return math.sqrt(max(float(r @ r) - along * along, 0.0))
 
 
 def limit_corner(q_a: np.ndarray, q_b: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
     """Whether a joint arrives at or leaves its limit (within ``LIMIT_EPS_RAD``) between ``q_a`` and ``q_b``. The
     IK holds a joint at its limit and swings the others to keep the TCP on the line: the joint path turns a corner
     there, which no smooth timed path through the samples follows at speed."""
-    on_a = np.minimum(q_a - lower, upper - q_a) <= LIMIT_EPS_RAD
-    on_b = np.minimum(q_b - lower, upper - q_b) <= LIMIT_EPS_RAD
-    return bool(np.any(on_a != on_b))
+    return bool(np.any(_on_limit(q_a, lower, upper) != _on_limit(q_b, lower, upper)))
+
+
+def _on_limit(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    return (q <= lower + LIMIT_EPS_RAD) | (q >= upper - LIMIT_EPS_RAD)
 
 
 def _step_problem(solver: IKSolver, q: np.ndarray, q_next: np.ndarray | None, p: np.ndarray, rotation: np.ndarray,
@@ -109,7 +113,7 @@ def _step_problem(solver: IKSolver, q: np.ndarray, q_next: np.ndarray | None, p:
     dp, dr = solver.referee_errors(q_next, p, rotation)
     if dp > POSITION_TOLERANCE_M or dr > ROTATION_TOLERANCE_RAD:
         return f"no continuous joint path ({dp * 1e3:.2f} mm, {dr:.4f} rad off)"
-    jump = float(np.abs(q_next - q).max())
+    jump = float(abs(q_next - q).max())
     if jump > (MAX_JOINT_RATE_RAD_M * step_m * (1 + 1e-9) if exact else MAX_JOINT_STEP_RAD):
         return f"a joint would jump {jump:.2f} rad in {step_m * 1e3:.1f} mm (branch change or singularity)"
     if not exact:
@@ -142,18 +146,21 @@ def follow_line(solver: IKSolver, scene: MotionScene | None, name: str, q_from, 
         return CartesianSegment(name=name, ok=False, reason="no_path", q=np.array(out).tolist(),
                                 detail=f"{where}: {why}", corners=corners, **line)
 
-    limits = joint_limits()
+    lower, upper = joint_limits()
     corners: list[int] = []
-    prev_rate = None
+    prev_rate, on_limit = None, _on_limit(q, lower, upper)
     s, h = 0.0, nominal
     while s < 1.0 - 1e-12:
         s_next = min(1.0, s + h)
         p = p0 + s_next * d
         q_next = solver.track(p, rotation, q, LINE_ITERATIONS)
         why = _step_problem(solver, q, q_next, p, rotation, (s_next - s) * length, exact, p0, direction)
-        rate = (q_next - q) / max((s_next - s) * length, 1e-12) if q_next is not None else None
-        corner = exact and not why and (limit_corner(q, q_next, *limits) or (
-            prev_rate is not None and float(np.abs(rate - prev_rate).max()) > MAX_RATE_CHANGE_RAD_M))
+        corner, rate, next_on_limit = False, None, on_limit
+        if exact and not why:
+            rate = (q_next - q) / max((s_next - s) * length, 1e-12)
+            next_on_limit = _on_limit(q_next, lower, upper)
+            corner = bool((next_on_limit != on_limit).any()) or (
+                prev_rate is not None and float(np.abs(rate - prev_rate).max()) > MAX_RATE_CHANGE_RAD_M)
         if corner and h > smallest * (1 + 1e-9):
             h = max(h / 2, smallest)  # the corner within the shortest step
             continue
@@ -171,7 +178,7 @@ def follow_line(solver: IKSolver, scene: MotionScene | None, name: str, q_from, 
         if corner:
             corners.append(len(out))
         out.append(q_next)
-        q, s, prev_rate = q_next, s_next, rate
+        q, s, prev_rate, on_limit = q_next, s_next, rate, next_on_limit
         h = min(nominal, h * 2)
     return CartesianSegment(name=name, ok=True, q=np.array(out).tolist(), corners=corners, **line)
 
