@@ -1,20 +1,16 @@
-"""``glovebox bench motion``: transit planning from home to the approach pose over random reachable placements,
-ours (OMPL RRT-Connect + shortcutting) against a peer OMPL planner on the same placements in the same run; and
-whole picks (``run_picks``) on random placements of every catalog object.
+"""``glovebox bench motion``: transit planning from home to the approach pose, ours (OMPL RRT-Connect +
+shortcutting) against a peer OMPL planner on the same placements in the same run; and whole picks (``run_picks``).
 
-- Placements: a catalog object at a uniform position and yaw on the glovebox floor (as ``glovebox bench planner``),
-  among 0–4 obstacles (cylinders and boxes 4–12 cm across, 10–60 cm tall, at uniform positions clear of the
-  object and the robot base); seeded. A placement counts when the grasp planner finds a plan, i.e. the approach
-  pose has a collision-free IK solution (and the approach line is clear).
-- Per planner: success (a path the dense edge check accepts), planning time (search + shortcutting, ms; the
-  straight-line try included), path length (Σ |Δq|, rad) and rest-to-rest duration (s, the motion limits) of the
-  successful ones against the straight joint-space line's; ``direct`` is the fraction where the straight line was
-  free (no search).
-- Picks: for every catalog object the same number of uniform (x, y, yaw) placements on the floor, no obstacles;
-  each through ``planner.motion.pick_run.run_local_pick`` (what ``glovebox pick --local`` runs: grasp plan,
-  motion from home, execution on the kinematic simulated arm). Per object: placements, plans, executed (the
-  trajectory ran to its end, held or not), failures by reason, and each Cartesian segment's largest TCP distance
-  from its straight line (mm, planner.motion.trajectory_check.line_deviations_m) over the planned trajectories.
+- Transit placements: a catalog object at a uniform position and yaw on the floor (as ``glovebox bench planner``)
+  among 0–4 obstacles (cylinders and boxes 4–12 cm across, 10–60 cm tall, clear of the object and the robot base);
+  seeded. A placement counts when the grasp planner finds a plan.
+- Per planner: success (a path the dense edge check accepts), planning time (ms, the straight-line try included),
+  path length (Σ |Δq|, rad) and rest-to-rest duration (s) against the straight joint-space line's; ``direct``: the
+  fraction where the straight line was free (no search).
+- Picks: the same number of uniform (x, y, yaw) placements of every catalog object, no obstacles, each through
+  ``planner.motion.pick_run.run_local_pick`` (what ``glovebox pick --local`` runs). Per object: placements, plans,
+  executed (the trajectory ran to its end, held or not), failures by reason, and each Cartesian segment's largest
+  TCP distance from its line (mm, ``line_deviations_m``) over the planned trajectories.
 """
 
 from __future__ import annotations

@@ -228,7 +228,7 @@ def pick_lines_problem(solver: IKSolver, q_approach, q_eef, grasp_position_m, li
         return approach.detail
     arrival = float(np.abs(np.asarray(approach.q[-1]) - q_eef).max())
     if arrival > ARRIVAL_TOLERANCE_RAD:
-        return f"the approach line arrives {arrival:.4f} rad from the grasp joints (another branch)"
+        return f"approach line: it arrives {arrival:.4f} rad from the grasp joints (another branch)"
     lift = follow_line(solver, None, "lift", q_eef, np.array([0.0, 0.0, lift_m]))
     return lift.detail if not lift.ok else ""
 

@@ -1,21 +1,17 @@
 """An independent re-check of a pick trajectory, by the trajectory alone (not by the planner that made it): used
-by the tests, by ``plan_pick`` before it answers, and by a robot node before it moves.
-
-The shape, joint-limit and velocity checks are the ones a robot refuses a trajectory by
-(robots/trajectory_validation.py); the velocities here are the stated (scaled) limits, not the URDF's.
-
-``check_trajectory``, each kind of problem said with where:
+by the tests, by ``plan_pick`` before it answers, and by a robot node before it moves. Shape, joint-limit and
+velocity checks are those a robot refuses a trajectory by (robots/trajectory_validation.py), at the stated
+(scaled) velocity limits. ``check_trajectory``, each kind of problem said with where:
 
 - ``start``: the first point is the start state (≤ ``END_TOLERANCE_RAD``);
 - ``end``: the transit ends at q_approach and the approach at q_eef (≤ 1e-3 rad);
 - ``joint_limits``: every sample within the URDF's limits;
 - ``velocity`` / ``acceleration``: finite differences |Δq|/Δt and |Δ²q|/Δt² within the stated limits
   (motion_limits.toml), with a relative slack of ``LIMIT_SLACK``;
-- ``line``: the TCP during the approach stays within ``LINE_TOLERANCE_M`` of the approach→grasp segment (and
-  during lift and retreat, of their straight lines);
-- ``collision``: every sample, and the joint line between consecutive samples densely (planner.motion.collision:
-  no robot point moves more than 5 mm between checked configurations), is free for its segment's role of the
-  target.
+- ``line``: the TCP of each Cartesian segment (approach, lift, retreat) within ``LINE_TOLERANCE_M`` of its line
+  (``line_deviations_m``);
+- ``collision``: every sample, and the joint line between samples densely (planner.motion.collision: no robot
+  point moves more than 5 mm between checked configurations), free for its segment's role of the target.
 """
 
 from __future__ import annotations
