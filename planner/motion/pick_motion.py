@@ -25,13 +25,12 @@ from msgs.grasp import GraspPlan
 from msgs.header import Header
 from msgs.objects import Obstacle
 from msgs.robot import JointTrajectory
-from planner.motion.cartesian import follow_line
+from planner.motion.cartesian import ARRIVAL_TOLERANCE_RAD, CartesianLineError, follow_line, sample_segment
 from planner.motion.collision import MotionScene
 from planner.motion.time_parameterisation import (
     MotionLimits,
     TrajectoryLimitsError,
     load_limits,
-    sample_curve,
     sample_hold,
     sample_line,
 )
@@ -139,7 +138,7 @@ class PickMotionPlanner:
             return fail(approach.reason, approach.detail, transit=transit)
         q_line = np.array(approach.q)
         arrival = float(np.abs(q_line[-1] - q_eef).max())
-        if arrival > 1e-3:
+        if arrival > ARRIVAL_TOLERANCE_RAD:
             return fail("no_path", f"the approach line arrives {arrival:.4f} rad from the plan's grasp joints (another "
                                    "branch)", transit=transit)
         q_line[-1] = q_eef
@@ -163,14 +162,17 @@ class PickMotionPlanner:
         t = time.perf_counter()
         limits = self.limits
         path = np.array(transit.path)
+        approach = msgspec.structs.replace(approach, q=q_line.tolist())
         try:
             parts = [("transit", sample_line(a, b, limits)) for a, b in zip(path[:-1], path[1:], strict=True)]
-            parts += [("approach", sample_curve(q_line, limits)),
+            parts += [("approach", sample_segment(self.solver, approach, limits)),
                       ("close", sample_hold(q_eef, limits.gripper_close_s, limits)),
-                      ("lift", sample_curve(lift.q, limits)),
-                      ("retreat", sample_curve(retreat.q, limits))]
+                      ("lift", sample_segment(self.solver, lift, limits)),
+                      ("retreat", sample_segment(self.solver, retreat, limits))]
         except TrajectoryLimitsError as exc:
             return fail("trajectory_limits", str(exc), transit=transit)
+        except CartesianLineError as exc:
+            return fail("no_path", str(exc), transit=transit)
         header = Header(sender=SENDER, seq=plan.header.seq, stamp_ns=plan.header.stamp_ns, parent=plan.header.id)
         trajectory = build_trajectory(header, f"pick:{plan.header.id}", parts, limits.sample_period_s,
                                       gripper_mode=plan.mode, object_name=plan.object, plan_id=plan.header.id)

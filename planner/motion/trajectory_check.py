@@ -1,21 +1,17 @@
 """An independent re-check of a pick trajectory, by the trajectory alone (not by the planner that made it): used
-by the tests, by ``plan_pick`` before it answers, and by a robot node before it moves.
-
-The shape, joint-limit and velocity checks are the ones a robot refuses a trajectory by
-(robots/trajectory_validation.py); the velocities here are the stated (scaled) limits, not the URDF's.
-
-``check_trajectory``, each kind of problem said with where:
+by the tests, by ``plan_pick`` before it answers, and by a robot node before it moves. Shape, joint-limit and
+velocity checks are those a robot refuses a trajectory by (robots/trajectory_validation.py), at the stated
+(scaled) velocity limits. ``check_trajectory``, each kind of problem said with where:
 
 - ``start``: the first point is the start state (≤ ``END_TOLERANCE_RAD``);
 - ``end``: the transit ends at q_approach and the approach at q_eef (≤ 1e-3 rad);
 - ``joint_limits``: every sample within the URDF's limits;
 - ``velocity`` / ``acceleration``: finite differences |Δq|/Δt and |Δ²q|/Δt² within the stated limits
   (motion_limits.toml), with a relative slack of ``LIMIT_SLACK``;
-- ``line``: the TCP during the approach stays within ``LINE_TOLERANCE_M`` of the approach→grasp segment (and
-  during lift and retreat, of their straight lines);
-- ``collision``: every sample, and the joint line between consecutive samples densely (planner.motion.collision:
-  no robot point moves more than 5 mm between checked configurations), is free for its segment's role of the
-  target.
+- ``line``: the TCP of each Cartesian segment (approach, lift, retreat) within ``LINE_TOLERANCE_M`` of its line
+  (``line_deviations_m``);
+- ``collision``: every sample, and the joint line between samples densely (planner.motion.collision: no robot
+  point moves more than 5 mm between checked configurations), free for its segment's role of the target.
 """
 
 from __future__ import annotations
@@ -63,6 +59,24 @@ def _distance_to_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndar
     return np.linalg.norm(p - (a + s[:, None] * ab), axis=1)
 
 
+CARTESIAN_SEGMENTS = ("approach", "lift", "retreat")
+"""The segments whose TCP must keep to a straight line."""
+
+
+def line_deviations_m(trajectory: JointTrajectory) -> dict[str, float]:
+    """For each Cartesian segment the trajectory has (``CARTESIAN_SEGMENTS``), the TCP's largest distance (m) at
+    its samples from the straight segment between the segment's first and last TCP positions (pinocchio's FK)."""
+    q = positions(trajectory)
+    out: dict[str, float] = {}
+    for name in CARTESIAN_SEGMENTS:
+        seg = segment(trajectory, name)
+        if seg is None or seg.end <= seg.start:
+            continue
+        p = np.array([fk_frame(qk).translation for qk in q[seg.start:seg.end + 1]])
+        out[name] = float(_distance_to_segment(p, p[0], p[-1]).max())
+    return out
+
+
 def check_trajectory(trajectory: JointTrajectory, q_start, scene: MotionScene | None = None,
                      q_approach=None, q_eef=None, limits: MotionLimits | None = None) -> TrajectoryCheck:
     """Re-check ``trajectory`` (module docstring). ``scene``: the pick's collision model (None skips collision);
@@ -107,12 +121,7 @@ def check_trajectory(trajectory: JointTrajectory, q_start, scene: MotionScene | 
             problems.append(TrajectoryProblem(
                 "acceleration", f"{ARM_JOINTS[j]} accelerates {acceleration[k, j]:.3f} rad/s² at point {k + 1}, "
                                 f"beyond its limit {a_limit[j]:.3f} rad/s²"))
-    for name in ("approach", "lift", "retreat"):
-        seg = segment(trajectory, name)
-        if seg is None or seg.end <= seg.start:
-            continue
-        p = np.array([fk_frame(qk).translation for qk in q[seg.start:seg.end + 1]])
-        deviation = float(_distance_to_segment(p, p[0], p[-1]).max())
+    for name, deviation in line_deviations_m(trajectory).items():
         if name == "approach":
             out.max_approach_deviation_m = deviation
         if deviation > LINE_TOLERANCE_M:
