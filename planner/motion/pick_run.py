@@ -1,10 +1,12 @@
 """A pick as the executor runs it, without Zenoh: the motion planning step as a request/reply
 (``plan_motion``: ``MotionRequest`` → ``MotionReply``, what the executor node records and ``glovebox check``
 re-runs), and a whole pick in this process (``run_local_pick``: grasp plan, motion from home, execution on the
-kinematic simulated arm stepped at the trajectory's sample period, for ``glovebox pick --local``).
+kinematic simulated arm stepped at the trajectory's sample period, for ``glovebox pick --local``; or on the physics
+robot with the executor's stall-pattern check, hold and judgement, ``execute_with_physics``, for ``glovebox pick
+--local --physics`` and ``glovebox bench pick``).
 
 Deterministic: the same request gives the same trajectory (the motion planner is seeded; only ``timing_ms``
-differs).
+differs) and, in physics, the same outcome.
 """
 
 from __future__ import annotations
@@ -64,6 +66,10 @@ class LocalPick(msgspec.Struct, kw_only=True):
     result: ExecutionResult | None = None
     held_pose: Pose | None = None
     physics: dict | None = None
+    outcome: PickOutcome | None = None
+    """With physics: the judged pick (planner.motion.pick_judgement)."""
+    sim_s: float = 0.0
+    """With physics: simulated seconds."""
     timing_ms: dict[str, float] = {}
 
     def to_json_object(self) -> dict:
@@ -106,34 +112,110 @@ def _run(arm, trajectory: JointTrajectory, max_steps: int = 1_000_000) -> Execut
     return result if result is not None else arm.stop(why="did not end")
 
 
+ABORT_OPEN_S = 1.0
+"""After an abort, seconds the hand gets to open before the arm backs off (as the executor node)."""
+
+
+class PhysicsPick(msgspec.Struct, kw_only=True):
+    """A trajectory run on the physics robot: the arm's ``result`` (``stopped`` when the stall check aborted it),
+    the judged ``outcome`` and the simulated seconds it took (``sim_s``: settle, trajectory, abort, hold)."""
+
+    result: ExecutionResult
+    outcome: PickOutcome
+    sim_s: float
+
+
 def execute_with_physics(trajectory: JointTrajectory, state: RobotState, objects: dict[str, Pose], target: str,
-                         physics: dict | None = None, hold_s: float = HOLD_S,
-                         lift_m: float = 0.10) -> tuple[ExecutionResult, PickOutcome]:
+                         physics: dict | None = None, hold_s: float = HOLD_S, lift_m: float = 0.10,
+                         expected=None, catalog_names: dict[str, str] | None = None,
+                         target_xy: tuple[float, float] | None = None) -> PhysicsPick:
     """Run ``trajectory`` on the MuJoCo robot (robots/physics/physics_arm.PhysicsArm) among ``objects`` (per-object
-    ``physics`` overrides: name → ObjectPhysics), hold ``hold_s`` seconds, and judge the grasp
-    (planner.motion.pick_judgement.judge_pick, the executor node's rule). Returns the arm's result and the
-    ``PickOutcome``."""
+    ``physics`` overrides: name → ObjectPhysics; ``catalog_names``: name → the catalog entry an object really is),
+    as the physics robot node and the executor node do it: when the close has ended, the fingers' stall pattern is
+    checked against ``expected`` (robots.physics.stall_pattern.StallPattern for the planned object; None: no check);
+    a mismatch stops the arm, opens the hand for ``ABORT_OPEN_S`` and backs off along the approach
+    (planner.motion.back_off); otherwise the trajectory runs to its end and the arm holds still ``hold_s`` seconds.
+    Then the pick is judged (planner.motion.pick_judgement.judge_pick, the executor's rule)."""
+    from msgs.errors import GloveboxError
+    from msgs.robot import GripperCommand
+    from planner.motion.back_off import back_off_trajectory
+    from planner.motion.pick_judgement import stall_check_text
     from robots.physics.physics_arm import PhysicsArm
+    from robots.physics.physics_robot import SETTLE_S
     from robots.world_truth import sim_truth
 
-    arm = PhysicsArm(state=state, objects=objects, physics=physics or {})
+    dt = trajectory.sample_period_s
+    arm = PhysicsArm(state=state, objects=objects, physics=physics or {}, catalog_names=catalog_names)
     before = dict(arm.objects)
-    result = _run(arm, trajectory)
-    steps = int(round(hold_s / trajectory.sample_period_s))
-    for _ in range(steps if result.success else 0):
-        arm.step(trajectory.sample_period_s)
+    sim = SETTLE_S
+    at_close = None
+    mismatch = ""
+    result = arm.execute(trajectory)
+    steps = 0
+    while result is None and steps < 1_000_000:
+        result = arm.step(dt)
+        sim += dt
+        steps += 1
+        if expected is not None and at_close is None and arm.close_done:
+            at_close = arm.gripper_state()
+            check = stall_check_text(expected, at_close)
+            if check not in ("", "ok"):
+                mismatch = check
+                result = arm.stop(by=SENDER, why=f"stall pattern mismatch: {mismatch}")
+    if result is None:
+        result = arm.stop(why="did not end")
+    held_s = 0.0
+    if mismatch:
+        arm.gripper(GripperCommand(header=Header(sender=SENDER), action="open", mode=trajectory.gripper_mode))
+        for _ in range(int(round(ABORT_OPEN_S / dt))):
+            arm.step(dt)
+            sim += dt
+        try:
+            back = back_off_trajectory(trajectory, list(arm.state.q))
+        except GloveboxError:
+            back = None
+        if back is not None and arm.execute(back) is None:
+            done = None
+            while done is None:
+                done = arm.step(dt)
+                sim += dt
+    elif result.success:
+        held_s = hold_s
+        for _ in range(int(round(hold_s / dt))):
+            arm.step(dt)
+            sim += dt
     truth = sim_truth(arm)
-    return result, judge_pick(PickEvidence(target=target, result=result, gripper=arm.gripper_state(), before=before,
+    stall = mismatch or (stall_check_text(expected, at_close) if result.success else "")
+    gripper = at_close if mismatch else arm.gripper_state()
+    outcome = judge_pick(PickEvidence(target=target, result=result, gripper=gripper, before=before,
                                       after={o.name: o.pose for o in truth.objects}, slip_m=truth.slip_m,
-                                      contacts=truth.contacts, hold_s=hold_s, lift_m=lift_m, source="physics"),
-                              header=Header(sender=SENDER), trajectory_id=trajectory.id)
+                                      contacts=truth.contacts, stall_check=stall, hold_s=held_s, lift_m=lift_m,
+                                      source="physics", aborted=bool(mismatch), target_xy=target_xy),
+                         header=Header(sender=SENDER), trajectory_id=trajectory.id)
+    return PhysicsPick(result=result, outcome=outcome, sim_s=sim)
+
+
+def kinematic_verdict(result: ExecutionResult, target: str) -> tuple[bool, str]:
+    """Whether the kinematic simulated arm's ``result`` is a pick of ``target`` (the trajectory ran and the arm
+    holds it), and the reason: "ok", the arm's reason, or ``not_held``."""
+    if not result.success:
+        return False, f"{result.reason}: {result.detail}"
+    if result.held != target:
+        return False, f"not_held: {result.detail or 'the gripper closed on ' + (result.held or 'nothing')}"
+    return True, "ok"
 
 
 def run_local_pick(request: GraspRequest, checker=None, planner: PickMotionPlanner | None = None,
-                   state: RobotState | None = None, physics: dict | None = None) -> LocalPick:
+                   state: RobotState | None = None, physics: dict | None = None,
+                   world: dict[str, Pose] | None = None, world_catalog: dict[str, str] | None = None,
+                   stall_check: bool = True, hold_s: float = HOLD_S) -> LocalPick:
     """Plan a grasp for ``request`` (its obstacles are the scene), plan the motion from ``state`` (home), execute
     it on the simulated arm — or, with ``physics`` (name → ObjectPhysics overrides; ``{}`` for the catalog's
-    values), in the MuJoCo world, where the grasp holds or not by its physics; see ``LocalPick``."""
+    values), in the MuJoCo world as the physics robot node and the executor do (``execute_with_physics``: the
+    stall-pattern check when ``stall_check``, the ``hold_s`` hold, judge_pick), where the grasp holds or not by its
+    physics; see ``LocalPick``. ``world``: the objects the robot's world holds (name → base-centre pose; default:
+    the request's object where the request has it, under the plan's name), ``world_catalog``: name → the catalog
+    entry a world object really is (default: its name's)."""
     from planner.grasp_planner import plan_grasp
     from robots.geometry import quaternion_from_yaw
 
@@ -160,7 +242,9 @@ def run_local_pick(request: GraspRequest, checker=None, planner: PickMotionPlann
         return done(success=False, reason=reply.reason, detail=reply.detail)
     obj = request.object
     objects = {}
-    if obj is not None:
+    if world is not None:
+        objects = dict(world)
+    elif obj is not None:
         import math
 
         objects[plan.object or obj.label] = Pose(tuple(float(v) for v in obj.position),
@@ -169,14 +253,20 @@ def run_local_pick(request: GraspRequest, checker=None, planner: PickMotionPlann
     t = time.perf_counter()
     if physics is not None:
         target = plan.object or obj.label
-        result, outcome = execute_with_physics(reply.trajectory, state, objects, target, physics)
+        expected = _expected_stall(plan) if stall_check else None
+        run = execute_with_physics(reply.trajectory, state, objects, target, physics, hold_s=hold_s,
+                                   expected=expected, catalog_names=world_catalog,
+                                   target_xy=(float(plan.detected.position[0]), float(plan.detected.position[1]))
+                                   if plan.detected is not None else None)
+        result, outcome = run.result, run.outcome
         timing["execute"] = (time.perf_counter() - t) * 1e3
-        reason = "ok" if outcome.held else ("not_held" if result.success else result.reason)
+        reason = "ok" if outcome.held else ("aborted" if outcome.aborted else
+                                            "not_held" if result.success else result.reason)
         detail = outcome.summary() if outcome.held else outcome.reason
         judged = {k: v for k, v in msgspec.to_builtins(outcome).items()
-                  if k not in ("header", "object", "plan_id", "trajectory_id", "stall_check", "perception")}
+                  if k not in ("header", "object", "plan_id", "trajectory_id", "perception")}
         return done(success=outcome.held, reason=reason, detail=f"{detail}; {reply.detail}",
-                    trajectory=reply.trajectory, result=result, physics=judged)
+                    trajectory=reply.trajectory, result=result, physics=judged, outcome=outcome, sim_s=run.sim_s)
     result, held_pose = execute_locally(reply.trajectory, state, objects)
     timing["execute"] = (time.perf_counter() - t) * 1e3
     success = result.success and bool(result.held)
@@ -185,3 +275,15 @@ def run_local_pick(request: GraspRequest, checker=None, planner: PickMotionPlann
     detail = f"{said}; {reply.detail}"
     return done(success=success, reason=reason, detail=detail, trajectory=reply.trajectory, result=result,
                 held_pose=held_pose)
+
+
+def _expected_stall(plan: GraspPlan):
+    """The stall pattern predicted for ``plan`` (None when its object is not in the catalog: nothing to check, as
+    the executor node)."""
+    from msgs.errors import GloveboxError
+    from robots.physics.stall_pattern import expected_for_plan
+
+    try:
+        return expected_for_plan(plan)
+    except GloveboxError:
+        return None

@@ -69,16 +69,20 @@ class PhysicsArm(TrajectoryFollower):
     """The physics robot. ``state``: where it starts (home by default); ``objects``: the world's objects by name
     (base-centre poses on the floor; the catalog entry from the name, see ``catalog_name_of``);
     ``gripper_close_s``: kept for SimulatedArm's signature (the physics hand closes at the Robotiq's speed).
-    ``physics``: per object name, a mass/friction override (``--mass``, ``--friction``)."""
+    ``physics``: per object name, a mass/friction override (``--mass``, ``--friction``); ``catalog_names``: per object
+    name, the catalog entry it is when not the one its name says (an object perception took for another: the world
+    holds the real one under the name the plan uses)."""
 
     sender = SENDER
 
     def __init__(self, state: RobotState | None = None, objects: dict[str, Pose] | None = None,
-                 gripper_close_s: float = 1.0, *, physics: dict[str, ObjectPhysics] | None = None):
+                 gripper_close_s: float = 1.0, *, physics: dict[str, ObjectPhysics] | None = None,
+                 catalog_names: dict[str, str] | None = None):
         super().__init__()
         state = state or load_home()
         self.gripper_close_s = gripper_close_s
         self._overrides = dict(physics or {})
+        self._catalog_names = dict(catalog_names or {})
         self._placed = [self._placed_object(n, p) for n, p in (objects or {}).items()]
         self._q0 = np.array(state.q, dtype=float)
         self.held = state.held
@@ -88,7 +92,8 @@ class PhysicsArm(TrajectoryFollower):
     # --- the world ---------------------------------------------------------------------------------------------
     def _placed_object(self, name: str, pose: Pose) -> PlacedObject:
         o = self._overrides.get(name)
-        return PlacedObject(catalog_name=catalog_name_of(name), name=name, x=float(pose.position[0]),
+        catalog_name = self._catalog_names.get(name) or catalog_name_of(name)
+        return PlacedObject(catalog_name=catalog_name, name=name, x=float(pose.position[0]),
                             y=float(pose.position[1]), yaw_deg=_yaw_deg(pose),
                             mass_kg=o.mass_kg if o else None, friction=o.friction if o else None)
 
@@ -132,6 +137,12 @@ class PhysicsArm(TrajectoryFollower):
         if not self.held or self._held_in_tcp is None:
             return 0.0
         return float(np.linalg.norm(self._in_tcp(self.held) - self._held_in_tcp))
+
+    @property
+    def close_done(self) -> bool:
+        """The running trajectory's close has ended: the fingers settled (or timed out), the grip built, and the
+        trajectory's clock goes on past the close segment (what the fingers report now is their stall pattern)."""
+        return self.busy and self._close_at is not None and self._close_wait_s < 0
 
     def finger_states(self) -> list[FingerState]:
         return self.robot.gripper_state()

@@ -20,8 +20,9 @@ def test_held_at_catalog_friction_and_not_at_0_02(capsys):
     assert o["held"] and o["lift_height_m"] > 0.09 and o["slip_m"] < 0.005 and o["source"] == "physics"
     assert o["object_detected"] == [True, True, True]  # basic mode: all three fingers stall on the can
     code, slipped = _pick(capsys, "--friction", "0.02")
-    assert code == 1 and not slipped["success"] and slipped["reason"] == "not_held"
-    assert not slipped["outcome"]["held"] and slipped["outcome"]["lift_height_m"] < 0.01
+    # the fingers slide on the can: not lifted, or (their stall pattern not the can's) aborted and backed off
+    assert code == 1 and not slipped["success"] and slipped["reason"] in ("not_held", "aborted")
+    assert not slipped["outcome"]["held"] and not slipped["outcome"]["lifted"]
     assert slipped["outcome"]["reason"]  # says why
     # same plan and trajectory: only the physics differs
     assert held["plan"]["eef"] == slipped["plan"]["eef"] and held["trajectory"] == slipped["trajectory"]
