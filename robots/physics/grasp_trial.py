@@ -1,24 +1,16 @@
-"""One grasp trial in the physics world: does the planned grasp hold?
+"""One grasp in isolation in the physics world, for testing the world, the hand and the materials (friction, mass,
+the stall pattern of a wrong size) without the motion planner: the arm starts at ``q_approach``, not at home. No
+pick number comes from it: ``glovebox bench pick`` and ``glovebox pick --local --physics`` run the product's pick
+(planner/motion/pick_run.py: the whole planned trajectory on robots/physics/physics_arm.PhysicsArm, judge_pick).
 
-Sequence (times in simulated seconds):
-
-1. the arm starts at ``q_approach`` with the hand open while the objects settle on the floor (``SETTLE_S``);
-2. it follows the timed joint waypoints to the grasp (by default the TCP's straight line from ``q_approach``
-   to ``q_eef``, tracked with the project's IK);
-3. the hand closes in the world's mode until every closing finger stalls or closes fully
-   (robots/physics/hand_control.py);
-4. the stall pattern is checked against the one predicted for the planned object
-   (robots/physics/stall_pattern.py); a mismatch aborts the pick: the hand opens and the arm backs off to the
-   approach (the thesis's force monitoring, §6.2.1);
-5. otherwise the arm lifts ``lift_m`` straight up (TCP line) and holds still ``hold_s``.
-
-Outcome: ``held`` when the object rose with the hand (at least ``LIFTED_FRACTION`` of the lift), is still
-touched by at least two fingers after the hold, and slipped at most ``SLIP_HELD_M`` in the hand's frame during
-the hold; otherwise ``reason`` says what happened, with the numbers (the grip's friction capacity μ·ΣN
-against the object's weight m·g when it did not rise).
-
-Waypoints are what the motion planner (issue 11) will produce: ``JointWaypoints`` of times (s) and 7-joint
-vectors (rad), interpolated linearly; the servos track them.
+Sequence (simulated seconds): the objects settle (``SETTLE_S``) with the arm at ``q_approach``, hand open; the arm
+follows the timed joint waypoints to the grasp (default: the TCP's straight line to ``q_eef``, IK-tracked); the hand
+closes in the world's mode until every closing finger stalls or closes fully (robots/physics/hand_control.py); the
+stall pattern is checked against the one predicted for the planned object (robots/physics/stall_pattern.py) and a
+mismatch aborts (the hand opens, the arm backs off); otherwise the arm lifts ``lift_m`` straight up and holds
+still ``hold_s``. ``held`` when the object rose at least ``LIFTED_FRACTION`` of the lift, is touched by two fingers
+after the hold and slipped at most ``SLIP_HELD_M`` in the hand during it; else ``reason`` says what happened, with
+the grip's friction capacity μ·ΣN against the weight m·g when it did not rise.
 """
 
 from __future__ import annotations

@@ -8,15 +8,15 @@ mocap palm: robots/physics/mjcf_world.py's ``hand_at`` world) down the planned a
 gives. A real object of another size stops the fingers elsewhere (smaller: further closed; none: full
 closure), and the check reports the difference.
 
-Some grasps are not predictable from one pose: a rim wrap squeezes the tapered bowl up into the palm, where it
-seats tilted, and whether a finger's tip then catches the rim or slides over it turns on a tenth of a millimetre
-(the small bowl's straight rim wrap at (0.340, −0.211): finger B stops at 206 from the planned pose, 116 with the
-palm 0.1 mm further along x, 109 with it 1 mm along y; the trial with the arm stopped it at 114 and was aborted
-as a mismatch). So the prediction closes the hand from the planned pose and from ``PERTURBATIONS`` palm poses
-``PERTURBATION_M`` away across the approach (the TCP's ±y and ±z: a pose error far below perception's and the
-arm's), and expects each finger within the range those closures span (``position_low`` … ``position_high``),
-widened by the tolerance. Where the closures agree (the catalog's side grasps, to ≤ 1 count) the range is a point
-and the check keeps its power; where they do not, the range says what the physics allows.
+Some grasps are not predictable from one pose: a rim wrap squeezes a tapered bowl up into the palm, where it seats
+tilted, and where each finger stops turns on fractions of a millimetre; and perception places an object to a few
+millimetres. So the prediction also closes the hand from ``PERTURBATIONS`` palm poses ``PERTURBATION_M`` across the
+approach, and on the object moved ``OBJECT_SHIFT_M`` along ±x and ±y of the floor (turned ±``OBJECT_YAW_DEG`` too,
+when it is not round) or with its friction ``FRICTION_SCALES`` times the catalog's: the errors a correct pick must
+survive (the pick bench's robustness re-runs use the same 3 mm, 3° and −20 %). Each finger is expected within
+the range those closures span (``position_low`` … ``position_high``), widened by the tolerance. Where the
+closures agree (the catalog's side grasps) the range stays narrow and the check keeps its power; where they do not
+(rim wraps), the range says what the physics allows.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ import msgspec
 import mujoco
 import numpy as np
 
+from robots.catalog import default_catalog
 from robots.physics.robotiq_hand import active_fingers
 
 POSITION_TOLERANCE = 12
@@ -39,6 +40,12 @@ PERTURBATION_M = 0.5e-3
 """How far (m) the perturbed predictions move the palm across the approach direction."""
 PERTURBATIONS = ((0.0, 1.0, 0.0), (0.0, -1.0, 0.0), (0.0, 0.0, 1.0), (0.0, 0.0, -1.0))
 """Directions in the TCP frame (x = approach) of the perturbed palm poses."""
+OBJECT_SHIFT_M = 0.003
+"""How far (m) the perturbed predictions move the object on the floor (perception's placement error)."""
+OBJECT_YAW_DEG = 3.0
+"""How far (degrees) they turn an object that is not round."""
+FRICTION_SCALES = (0.8, 1.2)
+"""The catalog friction times these in further predictions (a friction known to ±20 %)."""
 
 
 class FingerStall(msgspec.Struct, frozen=True, kw_only=True):
@@ -109,19 +116,28 @@ def predict_stall_pattern(mode: str, catalog_name: str, object_xy_yaw: tuple[flo
                           approach_position: tuple[float, float, float] | None = None) -> StallPattern:
     """The pattern the hand in ``mode`` shows closing at the TCP pose (position m, rotation row-major 9) on
     catalog object ``catalog_name`` standing at (x m, y m, yaw deg), having come down the straight line from
-    ``approach_position`` (m; None: starting at the grasp) at the trial's approach speed, and from the
-    ``PERTURBATIONS`` poses beside it (the module docstring): per finger the planned pose's position and the range
-    of all. Cached: the same grasp is the same answer."""
+    ``approach_position`` (m; None: starting at the grasp) at the trial's approach speed, from the
+    ``PERTURBATIONS`` poses beside it and on the object moved by perception's error (the module docstring): per
+    finger the planned pose's position and the range of all. Cached: the same grasp is the same answer."""
     start = tcp_position if approach_position is None else approach_position
     rot = np.asarray(tcp_rotation, dtype=float).reshape(3, 3)
     xy_yaw = tuple(float(v) for v in object_xy_yaw)
     rotation = tuple(float(v) for v in tcp_rotation)
+    grasp = tuple(float(v) for v in tcp_position)
+    approach = tuple(float(v) for v in start)
     samples = []
     for direction in ((0.0, 0.0, 0.0), *PERTURBATIONS):
         shift = rot @ (PERTURBATION_M * np.asarray(direction))
         samples.append(_predict(mode, catalog_name, xy_yaw,
                                 tuple(float(v) for v in np.asarray(tcp_position, dtype=float) + shift), rotation,
                                 tuple(float(v) for v in np.asarray(start, dtype=float) + shift)))
+    x, y, yaw = xy_yaw
+    moved = [(x + dx, y + dy, yaw) for dx, dy in ((OBJECT_SHIFT_M, 0.0), (-OBJECT_SHIFT_M, 0.0),
+                                                  (0.0, OBJECT_SHIFT_M), (0.0, -OBJECT_SHIFT_M))]
+    if catalog_name in default_catalog() and not default_catalog().get(catalog_name).symmetric:
+        moved += [(x, y, yaw + OBJECT_YAW_DEG), (x, y, yaw - OBJECT_YAW_DEG)]
+    samples += [_predict(mode, catalog_name, placement, grasp, rotation, approach) for placement in moved]
+    samples += [_predict(mode, catalog_name, xy_yaw, grasp, rotation, approach, scale) for scale in FRICTION_SCALES]
     fingers = []
     for i, nominal in enumerate(samples[0].fingers):
         mine = [s.fingers[i] for s in samples]
@@ -133,14 +149,17 @@ def predict_stall_pattern(mode: str, catalog_name: str, object_xy_yaw: tuple[flo
 
 
 @functools.lru_cache(maxsize=1024)
-def _predict(mode, catalog_name, object_xy_yaw, tcp_position, tcp_rotation, approach_position) -> StallPattern:
+def _predict(mode, catalog_name, object_xy_yaw, tcp_position, tcp_rotation, approach_position,
+             friction_scale: float = 1.0) -> StallPattern:
     from robots.physics.hand_control import CLOSE_TIMEOUT_S, HandCloser
     from robots.physics.joint_path import APPROACH_SPEED_M_S
+    from robots.physics.materials import load_object_physics
     from robots.physics.mjcf_world import PlacedObject, build_world
     from robots.physics.physics_robot import SETTLE_S
 
     x, y, yaw = object_xy_yaw
-    world = build_world([PlacedObject(catalog_name=catalog_name, x=x, y=y, yaw_deg=yaw)], mode=mode,
+    friction = None if friction_scale == 1.0 else load_object_physics()[catalog_name].friction * friction_scale
+    world = build_world([PlacedObject(catalog_name=catalog_name, x=x, y=y, yaw_deg=yaw, friction=friction)], mode=mode,
                         hand_at=(np.array(tcp_position), np.array(tcp_rotation).reshape(3, 3)))
     m, d = world.model, world.data
     dt = m.opt.timestep
