@@ -99,7 +99,7 @@ class Trial(msgspec.Struct, kw_only=True):
 class ObjectResult(msgspec.Struct, kw_only=True):
     name: str
     placements: int = 0
-    planned: int = 0
+    """Placements drawn; those without a plan or a motion (out of reach) are not executed."""
     n: int = 0
     held: float = 0.0
     robust_held: float = 0.0
@@ -218,13 +218,13 @@ class PickBenchReport(msgspec.Struct, kw_only=True):
 
     def table(self) -> str:
         lines = [f"product pick path (run_local_pick in physics), MuJoCo {self.mujoco_version}",
-                 f"{'object':<13s} {'tried':>5s} {'plans':>5s} {'n':>3s} {'held':>6s} {'robust':>6s} {'abort':>5s}"
+                 f"{'object':<13s} {'tried':>5s} {'n':>3s} {'held':>6s} {'robust':>6s} {'abort':>5s}"
                  "  modes / failure reasons / robust re-run failures"]
         for o in self.objects:
             why = ", ".join(f"{k} ×{v}" for k, v in sorted(o.reasons.items()))
             rwhy = ", ".join(f"{k} ×{v}" for k, v in sorted(o.robust_reasons.items()))
             modes = ",".join(f"{k}×{v}" for k, v in sorted(o.modes.items()))
-            lines.append(f"{o.name:<13s} {o.placements:5d} {o.planned:5d} {o.n:3d} {o.held * 100:5.0f}% "
+            lines.append(f"{o.name:<13s} {o.placements:5d} {o.n:3d} {o.held * 100:5.0f}% "
                          f"{o.robust_held * 100:5.0f}% {o.aborted:5d}  {modes}{'; ' + why if why else ''}"
                          f"{'; re-runs: ' + rwhy if rwhy else ''}")
         lines.append(f"single objects: {self.overall.n} trials, {self.overall.held * 100:.1f} % held, "
@@ -410,12 +410,10 @@ def _single(runner: PickTrialRunner, names: list[str], per_object: int, rng, pro
                                  [WorldObject(name=name, catalog_name=name, x=x, y=y, yaw_deg=yaw)], robust_rng=rng)
             if trial is None:
                 continue
-            res.planned += 1
             res.n += 1
             mine.append(trial)
             if progress:
                 _progress(trial)
-        res.planned = res.n
         _summarise(res, mine)
         results.append(res)
         trials += mine
