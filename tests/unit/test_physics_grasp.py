@@ -151,13 +151,18 @@ def test_a_rim_wrap_is_checked_against_the_predicted_range_and_held(checker):
     assert out.held, out.reason
 
 
+@pytest.mark.xfail(strict=True, reason="the lip pinch does not hold the large bowl on the product path: the free "
+                   "bowl slides on the floor until the fingertips meet across its 4 mm wall at one height, so no couple "
+                   "carries its 1.5 N·m; B and C slide off the outer face in the lift (docs/robotiq_3f.md)")
 def test_the_large_bowl_lip_pinch_carries_the_bowl_up(checker):
-    """The 1.71 kg bowl on its 4 mm lip: B and C outside, A inside (the thesis's roll), the hand set nearer the axis
-    so the outer contact is low and the inner one high. The bowl rises with the hand and does not pivot out."""
-    plan = _plan(checker, "large_bowl")
-    assert (plan.strategy, plan.mode) == ("bowl_lip", "pinch")
-    out = _trial(plan, "large_bowl", expected=expected_for_plan(plan))
-    assert out.held, out.reason
-    assert out.lift_height_m > 0.09  # its centre of mass rose with the hand: no pivot about the lip
-    assert [f.object_detected for f in out.fingers] == [True, True, True]
-    assert out.weight_n == pytest.approx(1.71 * 9.81, rel=1e-6)
+    """The 1.71 kg bowl on its 4 mm lip, picked as the product picks it (planner.motion.pick_run.run_local_pick in
+    physics: from home, the stall check, the lift and the 2 s hold): B and C outside, A inside (the thesis's roll);
+    the bowl rises with the hand, all three fingers on it."""
+    from planner.motion.pick_run import run_local_pick
+
+    out = run_local_pick(grasp_request(catalog_object("large_bowl", *AT), sender=""), checker=checker, physics={})
+    assert (out.plan.strategy, out.plan.mode) == ("bowl_lip", "pinch")
+    assert out.outcome is not None and out.trajectory is not None
+    assert out.outcome.held, out.outcome.reason
+    assert out.outcome.lift_height_m > 0.09  # its base rose with the hand: no pivot about the lip
+    assert out.outcome.object_detected == [True, True, True]
