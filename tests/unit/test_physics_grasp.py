@@ -152,8 +152,8 @@ def test_a_rim_wrap_is_checked_against_the_predicted_range_and_held(checker):
 
 
 @pytest.mark.xfail(strict=True, reason="the lip pinch does not hold the large bowl on the product path: the free "
-                   "bowl slides on the floor until the fingertips meet across its 4 mm wall at one height, so no couple "
-                   "carries its 1.5 N·m; B and C slide off the outer face in the lift (docs/robotiq_3f.md)")
+                   "bowl slides on the floor until the fingertips meet across its 4 mm wall at one height, so no "
+                   "couple carries its 1.5 N·m; B and C slide off the outer face in the lift (docs/robotiq_3f.md)")
 def test_the_large_bowl_lip_pinch_carries_the_bowl_up(checker):
     """The 1.71 kg bowl on its 4 mm lip, picked as the product picks it (planner.motion.pick_run.run_local_pick in
     physics: from home, the stall check, the lift and the 2 s hold): B and C outside, A inside (the thesis's roll);

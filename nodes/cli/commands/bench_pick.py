@@ -13,8 +13,8 @@ import sys
 
 
 def register(commands, bench) -> None:
-    p = bench.add_parser("pick", help="the product's pick in physics: held and robust-held rates, clutter, ranked, misidentified",
-                         description=__doc__)
+    p = bench.add_parser("pick", description=__doc__,
+                         help="the product's pick in physics: held, robust-held, clutter, ranked, misidentified")
     p.add_argument("--n", type=int, default=300, help="single-object trials, spread over the objects (default 300)")
     p.add_argument("--clutter", type=int, default=-1, metavar="N", help="clutter trials (default n / 3)")
     p.add_argument("--ranked", action="store_true", help="also run the single placements with the ranked grasp")

@@ -30,8 +30,10 @@ def register(commands, bench) -> None:
                    help="another object in the way (repeatable), as for `glovebox ik --obstacle`")
     p.add_argument("--local", action="store_true", help="plan and execute in this process on the simulated arm")
     p.add_argument("--physics", action="store_true",
-                   help="with --local: execute in the MuJoCo world (robots/physics/): the fingers stall on the object, "
-                   "the lift and a 2 s hold say whether the grasp holds (outcome: held, lift_height_m, slip_m, ...)")
+                   help="with --local: execute in the MuJoCo world (robots/physics/) as the physics robot node and the "
+                   "executor do: the fingers stall on the object, a stall pattern not the planned object's aborts "
+                   "(the hand opens, the arm backs off), the lift and a 2 s hold say whether the grasp holds "
+                   "(outcome: held, lift_height_m, slip_m, stall_check, ...)")
     p.add_argument("--mass", type=float, metavar="KG", help="with --physics: the target object's mass (kg)")
     p.add_argument("--friction", type=float, metavar="MU",
                    help="with --physics: the target object's friction coefficient against the fingertips")
