@@ -222,8 +222,10 @@ def bowl_lip(obj: GraspObject, base: np.ndarray, mirrored: bool = False) -> list
     distance in from the lip to the centre of mass, 1.5 N·m for the large bowl (1.71 kg, 9 cm). Two fingertips that
     meet across a 4 mm wall have no lever against it, and the bowl pivots out of them. With the hand
     ``LIP_HAND_INSET_M`` nearer the axis, B and C reach the outer face first and lower down, and A presses on the
-    inner face higher up. Outside low and inside high is the couple that holds the bowl up, and the two fingers
-    carry the lower contact's larger force (docs/robotiq_3f.md, "The large bowl"). The TCP is where a centred pinch
+    inner face higher up: outside low and inside high is the couple that would hold the bowl up. On the free bowl
+    the pinch centres itself (the first fingers push the bowl until the others meet it), so the tips meet at one
+    height and the large bowl is not held (docs/robotiq_3f.md, "The large bowl is not held"). The TCP is where a
+    centred pinch
     ``LIP_DEPTH_M`` below the rim along the wall's mid-thickness would put it, moved ``LIP_HAND_INSET_M`` in.
     ``mirrored``: the hand rolled by π (A outside)."""
     o = np.asarray(obj.start, dtype=float)  # centre of the rim circle
