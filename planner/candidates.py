@@ -225,9 +225,8 @@ def bowl_lip(obj: GraspObject, base: np.ndarray, mirrored: bool = False) -> list
     inner face higher up: outside low and inside high is the couple that would hold the bowl up. On the free bowl
     the pinch centres itself (the first fingers push the bowl until the others meet it), so the tips meet at one
     height and the large bowl is not held (docs/robotiq_3f.md, "The large bowl is not held"). The TCP is where a
-    centred pinch
-    ``LIP_DEPTH_M`` below the rim along the wall's mid-thickness would put it, moved ``LIP_HAND_INSET_M`` in.
-    ``mirrored``: the hand rolled by π (A outside)."""
+    centred pinch ``LIP_DEPTH_M`` below the rim along the wall's mid-thickness would put it, moved
+    ``LIP_HAND_INSET_M`` in. ``mirrored``: the hand rolled by π (A outside)."""
     o = np.asarray(obj.start, dtype=float)  # centre of the rim circle
     radial = _turns(-horizontal_direction(base, o), _SIDE_ANGLES)
     slope = bowl_wall_slope_rad(obj)  # a sloped wall is further in below the rim
