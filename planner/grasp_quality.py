@@ -3,9 +3,8 @@
 score = ⅔ · grip margin + ⅓ · kinematic score, in [0, 1], higher is better. The grip margin
 (planner/grip_margin.py: friction-cone margin of the fingertip pushes × the fraction of the fingers that land on the
 object) says whether the contacts can hold; the kinematic score = ½ · joint-limit margin + ½ · dexterity says how
-comfortably the arm gets there. The grip weighs more: measured in physics (glovebox bench pick --ranked), the
-kinematic score alone picked pinches over wraps that held more often (ranked 66.0 % held against first-feasible's
-72.7 %; docs/robotiq_3f.md).
+comfortably the arm gets there. The grip weighs more: measured in physics, the kinematic score alone picked
+pinches over wraps that held more often (``glovebox bench pick --ranked``, docs/robotiq_3f.md).
 
 Kinematic terms:
 
