@@ -17,6 +17,8 @@ Times: ``stamp_ns`` in the header (wall clock, ns since the Unix epoch); ages in
 
 from __future__ import annotations
 
+from typing import Literal, get_args
+
 import msgspec
 
 from msgs.geometry import Pose
@@ -27,7 +29,8 @@ OPERATOR_PREFIX = "operator:"
 """An identity ``operator:<name>`` is a person (the CLI uses ``operator:$USER``, the console
 ``operator:console``)."""
 
-APPROVAL_POLICIES = ("auto", "operator")
+ApprovalPolicy = Literal["auto", "operator"]
+APPROVAL_POLICIES: tuple[str, ...] = get_args(ApprovalPolicy)
 """``auto``: every plan is carried out as it comes (simulation demos). ``operator``: a plan is carried out only
 after a fresh approval from an operator identity (docs/operator.md)."""
 

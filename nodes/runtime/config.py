@@ -107,7 +107,7 @@ def add_common_args(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     return parser
 
 
-def add_secure_args(group) -> None:
+def add_secure_args(group: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
     """``--secure DIR --identity NAME``: connect over mutual TLS with ``DIR/NAME.pem`` (docs/security.md)."""
     group.add_argument("--secure", metavar="DIR", help="certificate folder (glovebox certs init): connect over "
                        "mutual TLS (default: the pipeline file's `secure`, else plain TCP)")

@@ -40,7 +40,7 @@ class ManagedNode:
     spec: NodeSpec
     params: dict[str, Any]
     state: str = "waiting"  # waiting|starting|running|backoff|completed|failed|dead|stopping|stopped|disabled
-    process: subprocess.Popen | None = None
+    process: subprocess.Popen[str] | None = None
     restarts: int = 0  # in total, for the table
     recent_failures: int = 0  # since it last ran RESTART_RESET_S without failing: drives backoff and the cap
     started_at: float = 0.0
@@ -51,7 +51,7 @@ class ManagedNode:
     status: NodeStatus | None = None
     quiet_streak: int = 0
     lost_at: float | None = None
-    stderr_tail: collections.deque = dataclasses.field(default_factory=lambda: collections.deque(maxlen=20))
+    stderr_tail: collections.deque[str] = dataclasses.field(default_factory=lambda: collections.deque(maxlen=20))
 
     @property
     def name(self) -> str:
@@ -69,11 +69,12 @@ class ManagedNode:
             cmd += ["--param", f"{key}={toml_value(value)}"]
         return cmd
 
-    def spawn(self, command: list[str], env: dict[str, str]) -> None:
+    def spawn(self, command: list[str], env: dict[str, str]) -> subprocess.Popen[str]:
         """Start the node's process in its own process group (``start_new_session``: a terminal's Ctrl-C
-        reaches only the supervisor), output piped line by line, and reset what described the last one."""
+        reaches only the supervisor), output piped line by line, and reset what described the last one.
+        Returns the process."""
         self.started_ns = time.time_ns()  # before the process exists: none of its statuses can be older
-        self.process = subprocess.Popen(
+        self.process = process = subprocess.Popen(
             command,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
@@ -89,6 +90,7 @@ class ManagedNode:
         self.lost_at = None
         self.status = None
         self.quiet_streak = 0
+        return process
 
     def signal_group(self, sig: int) -> None:
         """Send ``sig`` to the node's process group (the node leads it), if its process still runs."""
@@ -104,7 +106,7 @@ def node_table(nodes: Iterable[ManagedNode]) -> str:
     """The supervisor's node table: one row per node with its state, pid, restarts and the counters of
     its last NodeStatus (RX received, REJ rejected, PUB published, REP replied, PEND pending, then the
     node's own counters)."""
-    rows = [("NODE", "STATE", "PID", "RESTARTS", "RX", "REJ", "PUB", "REP", "PEND", "OTHER")]
+    rows: list[tuple[str, ...]] = [("NODE", "STATE", "PID", "RESTARTS", "RX", "REJ", "PUB", "REP", "PEND", "OTHER")]
     base = ("received", "rejected", "published", "replied", "pending")
     for node in nodes:
         c = node.status.counters if node.status is not None else {}

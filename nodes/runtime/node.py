@@ -32,6 +32,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable
+from types import TracebackType
 from typing import Any, TypeVar
 
 import msgspec
@@ -115,7 +116,8 @@ class Node:
         self._status_thread.start()
         return self
 
-    def __exit__(self, exc_type, exc, tb) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
         if exc is not None and not isinstance(exc, KeyboardInterrupt):
             self.state = "error"
             self.detail = f"{type(exc).__name__}: {exc}"
@@ -391,7 +393,7 @@ class Node:
                         self.count("errors")
                         self.log.exception("service %s failed", key)
                         reply = error_reply(request, f"internal error: {type(exc).__name__}: {exc}")
-                    call_id = request.header.id if hasattr(request, "header") else ""  # type: ignore[attr-defined]
+                    call_id = request.header.id if hasattr(request, "header") else ""
                 else:
                     reply = error_reply(None, f"bad request: {problem}")
                     call_id = ""

@@ -26,7 +26,7 @@ class NodeParams(msgspec.Struct, forbid_unknown_fields=True, kw_only=True, froze
     """Base of every node's parameter struct (unknown keys refused, keyword-only, immutable)."""
 
 
-class NoParams(NodeParams):
+class NoParams(NodeParams, frozen=True):
     """A node that takes no parameters."""
 
 

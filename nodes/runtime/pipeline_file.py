@@ -20,13 +20,12 @@ import msgspec
 
 from msgs.errors import GloveboxError
 from msgs.keys import DEFAULT_NAMESPACE
-from msgs.operator import APPROVAL_POLICIES
+from msgs.operator import APPROVAL_POLICIES, ApprovalPolicy
 from msgs.toml_file import convert_toml_data, decode_toml_file
 
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
 RestartPolicy = Literal["never", "on-failure", "always"]
 RESTART_POLICIES: tuple[str, ...] = typing.get_args(RestartPolicy)
-ApprovalPolicy = Literal[APPROVAL_POLICIES]  # the one list of policies is msgs.operator's
 _PORT_KINDS = ("inputs", "outputs", "serves", "calls")
 ROBOT_STATES_KEY = "robot/joint_states"
 """A node whose outputs map a port to this key is a robot source (docs/robots.md)."""

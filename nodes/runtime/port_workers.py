@@ -22,7 +22,7 @@ class FifoWorker:
     _STOP = object()
 
     def __init__(self, name: str, handle: Callable[[Any], None], maxsize: int = 0) -> None:
-        self.queue: queue.Queue = queue.Queue(maxsize)
+        self.queue: queue.Queue[Any] = queue.Queue(maxsize)
         self._handle = handle
         self.thread = threading.Thread(target=self._run, name=name, daemon=True)
         self.thread.start()

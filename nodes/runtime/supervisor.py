@@ -52,6 +52,8 @@ class Supervisor:
         anything starts: a ``--set``/``--only``/``--console`` naming no node, a bad parameter, ``--frames``
         without a source, ``--record`` without a recorder."""
         if not isinstance(plan, LaunchPlan):
+            if pipeline_path is None:
+                raise TypeError("Supervisor(spec, path, ...) needs the pipeline file's path")
             plan = LaunchPlan(pipeline=plan, pipeline_path=Path(pipeline_path), **choices)
         elif pipeline_path is not None or choices:
             raise TypeError("Supervisor(plan) takes a LaunchPlan alone")
@@ -236,15 +238,15 @@ class Supervisor:
 
     def _spawn(self, node: ManagedNode) -> None:
         env = dict(os.environ, PYTHONUNBUFFERED="1", GLOVEBOX_SUPERVISOR_PID=str(os.getpid()))
-        node.spawn(self.command(node), env)
-        pipes = ((node.process.stdout, self.out, None), (node.process.stderr, self.err, node.stderr_tail))
+        process = node.spawn(self.command(node), env)
+        pipes = ((process.stdout, self.out, None), (process.stderr, self.err, node.stderr_tail))
         for stream, sink, tail in pipes:
             thread = threading.Thread(target=self._forward, args=(node.name, stream, sink, tail), daemon=True)
             thread.start()
             self._threads.append(thread)
         self._set_state(node, "starting")
 
-    def _forward(self, name: str, stream: TextIO, sink: TextIO, tail: collections.deque | None) -> None:
+    def _forward(self, name: str, stream: TextIO, sink: TextIO, tail: collections.deque[str] | None) -> None:
         """Copy a child's output line by line, prefixed with its name. Keeps reading even when our own
         output is gone (``| head``): a child blocked on a full pipe would hang."""
         for line in stream:
@@ -315,7 +317,8 @@ class Supervisor:
             elif node.state == "starting":
                 if self.alive(node.name):
                     self._set_state(node, "running")
-                elif now - node.started_at > node.spec.startup_timeout_s and node.process.poll() is None:
+                elif (now - node.started_at > node.spec.startup_timeout_s and node.process is not None
+                      and node.process.poll() is None):
                     self.say(f"{node.name} not alive after {node.spec.startup_timeout_s:g} s; killing it")
                     self._kill_group(node, signal.SIGKILL)
             if node.process is not None and node.state in ("starting", "running", "unresponsive"):
@@ -429,7 +432,7 @@ class Supervisor:
         self.say(f"done: {outcome} (exit {code})")
         return code
 
-    def _open_router(self) -> tuple[zenoh.Session, list]:
+    def _open_router(self) -> tuple[zenoh.Session, list[Any]]:
         """The router session (TLS and the access policy in secure mode) with the liveliness and status
         subscribers; says where it listens, the approval policy and the addresses of the nodes."""
         tls = None
@@ -455,7 +458,7 @@ class Supervisor:
             self.say(line)
         return session, subscribers
 
-    def _close_router(self, session: zenoh.Session, subscribers: list) -> None:
+    def _close_router(self, session: zenoh.Session, subscribers: list[Any]) -> None:
         for sub in subscribers:
             sub.undeclare()
         session.close()
