@@ -17,6 +17,8 @@ domain-specific one stays next to the code that raises it and carries what it re
 - robots.urdf_frames: ``UrdfFrameError`` (a URDF that cannot be read, a moving joint without a value).
 - planner.motion.time_parameterisation: ``TrajectoryLimitsError`` (a path that cannot be timed within the
   limits).
+- planner.motion.cartesian: ``CartesianLineError`` (a timed sample of a line segment the IK cannot put back on
+  its line).
 - planner.grasp_object: ``ObjectRefused`` (``reason``: the failed plan's reason).
 - recordings.mcap_writer: ``RecordingError``; recordings.replay: ``ReplayError``; recordings.key_filter:
   ``KeyFilterError``; recordings.check: ``NotRerunnable``; recordings.scene_loading: ``PlotError``;
@@ -31,7 +33,8 @@ domain-specific one stays next to the code that raises it and carries what it re
   ``AclError`` (acl: a pipeline file from which no access policy can be made);
   nodes.approval.gate: ``UnknownApprovalPolicy`` (``name``: an approval policy with no gate);
   nodes.clients.operator_client: ``OperatorRefused`` (``plan_id``, ``reason``: an approval or rejection the
-  proposals service says cannot be taken).
+  proposals service says cannot be taken); nodes.executor_node: ``_Refused`` (a pick step's refusal, turned into
+  the execution report inside the node).
 """
 
 
