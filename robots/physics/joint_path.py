@@ -1,4 +1,4 @@
-"""Timed joint paths for the physics arm: ``JointWaypoints`` (what the motion planner of issue 11 will send: times
+"""Timed joint paths for the physics arm: ``JointWaypoints`` (a trajectory's points as the servos track them: times
 in s, 7-joint vectors in rad, interpolated linearly), a smooth joint-space move, and the TCP's straight lines
 (approach → grasp, the lift) tracked with the project's IK so the arm moves where the IK checker verified."""
 
