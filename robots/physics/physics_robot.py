@@ -1,8 +1,8 @@
 """The simulated SIA5D + Robotiq 3F in the physics world, as a robot: it follows a timed joint path with its
 position servos, opens and closes the gripper like the Robotiq's controller, and reports what a robot driver
 reports (joint states, per-finger position and object detection) plus what only a simulator knows (object
-poses, contacts). Plain library code; robots/physics/physics_arm.py puts it behind the robot contract (docs/robots.md), and
-the robot node steps that ``step_s`` at a time against the wall clock."""
+poses, contacts). Plain library code; robots/physics/physics_arm.py puts it behind the robot contract
+(docs/robots.md), and the robot node steps that ``step_s`` at a time against the wall clock."""
 
 from __future__ import annotations
 
