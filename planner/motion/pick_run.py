@@ -263,8 +263,11 @@ def run_local_pick(request: GraspRequest, checker=None, planner: PickMotionPlann
         reason = "ok" if outcome.held else ("aborted" if outcome.aborted else
                                             "not_held" if result.success else result.reason)
         detail = outcome.summary() if outcome.held else outcome.reason
+        import mujoco
+
         judged = {k: v for k, v in msgspec.to_builtins(outcome).items()
                   if k not in ("header", "object", "plan_id", "trajectory_id", "perception")}
+        judged["physics_engine"] = f"MuJoCo {mujoco.__version__}"  # a physics verdict says which engine gave it
         return done(success=outcome.held, reason=reason, detail=f"{detail}; {reply.detail}",
                     trajectory=reply.trajectory, result=result, physics=judged, outcome=outcome, sim_s=run.sim_s)
     result, held_pose = execute_locally(reply.trajectory, state, objects)

@@ -3,6 +3,7 @@ not at friction 0.02 (the physics decides, not the kinematic replay); --mass/--f
 
 import json
 
+import mujoco
 import pytest
 
 from nodes.cli.main import main as glovebox
@@ -18,6 +19,7 @@ def test_held_at_catalog_friction_and_not_at_0_02(capsys):
     assert code == 0 and held["success"] and held["reason"] == "ok"
     o = held["outcome"]
     assert o["held"] and o["lift_height_m"] > 0.09 and o["slip_m"] < 0.005 and o["source"] == "physics"
+    assert o["physics_engine"] == f"MuJoCo {mujoco.__version__}"
     assert o["object_detected"] == [True, True, True]  # basic mode: all three fingers stall on the can
     code, slipped = _pick(capsys, "--friction", "0.02")
     # the fingers slide on the can: not lifted, or (their stall pattern not the can's) aborted and backed off

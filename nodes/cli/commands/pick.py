@@ -97,6 +97,8 @@ def describe(name: str, outcome: dict) -> str:
         parts = ", ".join(f"{s['name']} {points[s['end']]['t'] - points[s['start']]['t']:.2f} s" for s in t["segments"]
                           if s["end"] > s["start"] or s["name"] == "close")
         lines.append(f"  trajectory  {len(points)} points, {points[-1]['t']:.2f} s: {parts}")
+    if o.get("physics_engine"):
+        lines.append(f"  physics     {o['physics_engine']}")
     if o.get("held_pose"):
         lines.append("  object now  at ({:.3f}, {:.3f}, {:.3f}) m, held: {}".format(*o["held_pose"]["position"],
                                                                                     o.get("held", "")))
