@@ -119,6 +119,17 @@ class Catalog:
         except KeyError:
             raise UnknownObjectError(name, list(self._by_name)) from None
 
+    def of_instance(self, name: str) -> CatalogObject | None:
+        """The entry an object called ``name`` is: the name itself, or the name without a ``_<n>`` / ``#<n>``
+        instance suffix (``small_can_2`` → ``small_can``); None when the catalog has neither."""
+        if name in self:
+            return self.get(name)
+        for sep in ("#", "_"):
+            base, _, tail = name.rpartition(sep)
+            if base and tail.isdigit() and base in self:
+                return self.get(base)
+        return None
+
 
 @functools.cache
 def default_catalog() -> Catalog:

@@ -54,14 +54,7 @@ class HoldVerdict(msgspec.Struct, frozen=True, kw_only=True):
 def catalog_solid(name: str, catalog: Catalog | None = None) -> CatalogObject | None:
     """The catalog entry an object called ``name`` is (the name, or the name without an ``_<n>`` / ``#<n>``
     instance suffix: ``small_can_2``), None when the catalog has none."""
-    catalog = catalog if catalog is not None else default_catalog()
-    if name in catalog:
-        return catalog.get(name)
-    for sep in ("#", "_"):
-        base, _, tail = name.rpartition(sep)
-        if base and tail.isdigit() and base in catalog:
-            return catalog.get(base)
-    return None
+    return (catalog if catalog is not None else default_catalog()).of_instance(name)
 
 
 # --- signed distance of the catalog solids (object frame: base centre, z up) ------------------------------------

@@ -56,13 +56,8 @@ def catalog_name_of(name: str) -> str:
     """The catalog entry an object called ``name`` is: the name itself, or the name without a ``_<n>`` /
     ``#<n>`` instance suffix (``small_can_2`` → ``small_can``); raises UnknownObjectError otherwise."""
     catalog = default_catalog()
-    if name in catalog:
-        return name
-    for sep in ("#", "_"):
-        base, _, tail = name.rpartition(sep)
-        if base and tail.isdigit() and base in catalog:
-            return base
-    return catalog.get(name).name  # raises with the catalog's names
+    entry = catalog.of_instance(name)
+    return entry.name if entry is not None else catalog.get(name).name  # get raises with the catalog's names
 
 
 class PhysicsArm(TrajectoryFollower):
